@@ -1,0 +1,59 @@
+"""Static analysis: Newton with load stepping, optionally tracking the tangent's stability."""
+from ..solvers.newton import SolverError
+from ..solvers.stability import locate_crossing, lowest_eigenvalue
+from ..solvers.statics import solve_static
+from ..solvers.newton import newton
+from .common import Clock, Result, finish, newton_settings, output_dir, write_state
+
+
+def run_static(scene, model, out=None, progress=None):
+    analysis = scene["analysis"]
+    out = output_dir(scene, out)
+    clock = Clock()
+    settings = newton_settings(analysis)
+    eigenvalues = []
+
+    def monitor(load, q):
+        eigenvalues.append((load, lowest_eigenvalue(model.evaluate(q, load=load)[1])))
+
+    failure = None
+    try:
+        path = solve_static(model, analysis["load_steps"], settings=settings, progress=progress,
+                            on_step=monitor if analysis["stability"] else None)
+    except SolverError as err:
+        path, failure = err.last, str(err)
+    q = model.expand(path.final, path.load[-1])
+    summary = {"kind": "static", "converged": failure is None, "wall_time_s": clock.elapsed,
+               "newton_iterations": path.newton_iterations, "load_factor": path.load[-1],
+               "load_steps": len(path.load) - 1}
+    if failure:
+        summary["error"] = failure
+    if analysis["stability"]:
+        summary["stability"] = _stability(model, path, eigenvalues, settings)
+    summary["wall_time_s"] = clock.elapsed
+    summary["scene"] = scene.data
+    nodes, profile = write_state(out, scene, model, q)
+    result = Result("static", failure is None, summary, model, q, nodes=nodes, profile=profile,
+                    out=out, extra={"load_path": path})
+    return finish(out, result, failure)
+
+
+def _stability(model, path, eigenvalues, settings):
+    """Lowest tangent eigenvalue along the path and the first load factor where it is zero."""
+    info = {"lowest_eigenvalue": [[l, e] for l, e in eigenvalues], "critical_load_factor": None}
+    states = dict(zip(path.load, path.states))
+    previous = (0.0, lowest_eigenvalue(model.evaluate(path.states[0], load=0.0)[1]))
+    for load, value in eigenvalues:
+        if previous[1] > 0.0 >= value:
+            start = states[previous[0]]
+
+            def eigenvalue_at(p):
+                x = newton(lambda y: model.evaluate(y, load=p), start, settings,
+                           model.dof_scale, model.force_scale).x
+                return lowest_eigenvalue(model.evaluate(x, load=p)[1])
+
+            info["critical_load_factor"] = locate_crossing(eigenvalue_at, previous[0], load,
+                                                           previous[1], value)
+            break
+        previous = (load, value)
+    return info

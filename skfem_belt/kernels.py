@@ -1,0 +1,123 @@
+"""Fast assembly of the forms that run in every Newton iteration.
+
+The integrals are those of ``forms.py`` (elastic force and tangent of eq 39, material damping),
+evaluated with the same pointwise functions of ``elastica.py``; the difference is that the
+shape functions are tabulated once per mesh as a strain operator B (generalised strain g at
+each quadrature point from the 8 element DOFs) and every integral becomes a batched product
+over elements and quadrature points: f_e = sum_q B^T dw/dg, K_e = sum_q B^T d2w/dg2 B.  This
+avoids scikit-fem's per-basis-function Python loop; ``tests/test_kernels.py`` holds the two
+paths equal to 1e-12.
+"""
+import numpy as np
+
+from .elastica import damping_density, elastica_density
+from .element import hermite_shape
+
+
+class ElementTables:
+    """Strain operators of a mesh at its quadrature points (those of ``mesh.basis``)."""
+
+    def __init__(self, mesh):
+        basis = mesh.basis
+        self.dofs = mesh.element_dofs                     # (8, nel), local order (function, component)
+        self.weights = basis.dx                           # (nel, nq), Gauss weight * |J|
+        s = basis.X[0]
+        N, dN, ddN, dddN = hermite_shape(s[None, :], mesh.element_length[:, None])
+        self.shape_values = N                             # (4, nel, nq)
+        self.strain_operator = self._operator(dN, ddN)    # g = B q_e: (nel, nq, 4, 8)
+        self._strain_operator_T = np.ascontiguousarray(np.swapaxes(self.strain_operator, -1, -2))
+        self.shift_operator = self._operator(ddN, dddN)   # (r'', r''') = B' q_e
+        self.value_operator = self._operator(N, dN)[:, :, :2]  # r = N q_e: (nel, nq, 2, 8)
+        self.n_elements, self.n_points = self.weights.shape
+
+    @staticmethod
+    def _operator(first, second):
+        """Operator from local DOFs (function k, component c) to (first_c, second_c)."""
+        n_fun, nel, nq = first.shape
+        B = np.zeros((nel, nq, 4, n_fun, 2))
+        for c in range(2):
+            B[:, :, c, :, c] = np.moveaxis(first, 0, -1)
+            B[:, :, 2 + c, :, c] = np.moveaxis(second, 0, -1)
+        return B.reshape(nel, nq, 4, 2 * n_fun)
+
+    def local(self, q):
+        """Element DOF vectors (nel, 8) of a global vector."""
+        return q[self.dofs].T
+
+    def strain(self, q):
+        """Generalised strain g (4, nel, nq) of configuration q."""
+        return np.moveaxis(np.einsum("eqgi,ei->eqg", self.strain_operator, self.local(q)), -1, 0)
+
+    def shift(self, q):
+        return np.moveaxis(np.einsum("eqgi,ei->eqg", self.shift_operator, self.local(q)), -1, 0)
+
+    def values(self, q):
+        """r at the quadrature points (2, nel, nq)."""
+        return np.moveaxis(np.einsum("eqgi,ei->eqg", self.value_operator, self.local(q)), -1, 0)
+
+    def integrate_vector(self, stress, operator=None):
+        """Element vectors (nel, 8) of sum_q w B^T stress, stress of shape (4, nel, nq)."""
+        B = self.strain_operator if operator is None else operator
+        return np.einsum("eqgi,eqg->ei", B, np.moveaxis(stress * self.weights, 0, -1))
+
+    def integrate_matrix(self, D, right=None):
+        """Element matrices (nel, 8, 8) of sum_q w B^T D B_right, D of shape (4, 4, nel, nq)."""
+        Br = self.strain_operator if right is None else right
+        DW = np.moveaxis(D * self.weights, (0, 1), (-2, -1))          # (nel, nq, 4, 4)
+        return (self._strain_operator_T @ (DW @ Br)).sum(axis=1)
+
+    def gather(self, element_vectors, n_dofs):
+        """Global vector of summed element vectors (nel, 8)."""
+        return np.bincount(self.dofs.T.ravel(), weights=element_vectors.ravel(), minlength=n_dofs)
+
+    def integrate(self, density):
+        """Integral over the belt of a density given at the quadrature points (nel, nq)."""
+        return float(np.sum(density * self.weights))
+
+
+class ElasticKernel:
+    """Elastica force and tangent (eq 39) of a mesh, vectorised."""
+
+    def __init__(self, tables, section, K0):
+        self.tables = tables
+        self.EA, self.EI = section.EA, section.EI
+        self.K0 = K0                                      # scalar or (nel, nq)
+
+    def density(self, q):
+        return elastica_density(self.tables.strain(q), self.EA, self.EI, self.K0)
+
+    def energy(self, q):
+        return self.tables.integrate(self.density(q)[0])
+
+    def force_and_tangent(self, q, tangent=True):
+        """Element force vectors (nel, 8) and tangent matrices (nel, 8, 8) or None."""
+        _, dw, ddw = self.density(q)
+        fe = self.tables.integrate_vector(dw)
+        return fe, (self.tables.integrate_matrix(ddw) if tangent else None)
+
+
+class DampingKernel:
+    """Strain-rate damping force, its velocity matrix and stiffness (``forms.damping_*``)."""
+
+    def __init__(self, tables, section):
+        self.tables = tables
+        self.d_EA, self.d_EI = section.damping_EA, section.damping_EI
+
+    def force_and_matrices(self, q, qdot, v0, tangent=True):
+        t = self.tables
+        rate = t.strain(qdot) + v0 * t.shift(q)
+        s, ds_drate, ds_dg = damping_density(t.strain(q), rate, self.d_EA, self.d_EI)
+        fe = t.integrate_vector(s)
+        if not tangent:
+            return fe, None, None
+        Ce = t.integrate_matrix(ds_drate)
+        Ke = t.integrate_matrix(ds_dg)
+        if v0 != 0.0:
+            Ke = Ke + v0 * t.integrate_matrix(ds_drate, right=t.shift_operator)
+        return fe, Ke, Ce
+
+
+def material_velocity(tables, qdot, q, v0):
+    """Velocity of the material at the quadrature points, r_t + v0 r' (eq 6): (2, nel, nq)."""
+    return tables.values(qdot) + v0 * tables.strain(q)[:2]
+

@@ -1,0 +1,405 @@
+"""The discrete belt model: DOF layout, supports and the residual the solvers drive to zero.
+
+    R(q, q_t, q_tt, t) = M q_tt + G(v0) q_t + f_int(q) + f_transport(q) + f_damp(q, q_t)
+                         - lambda f_ext(q) + (terms: contact, pulleys) = 0
+
+with M, G, f_transport from eq 30 (plus dv0/dt G_1 q for a time-dependent speed, see
+``transport.py``), f_int from eq 39 and lambda the load factor of static load stepping.
+
+Solvers see only ``evaluate`` on the vector of *free* DOFs: supported DOFs are eliminated
+(their values are prescribed) and every Jacobian is a data vector on one ``Pattern``.  Terms
+that bring DOFs of their own (pulley rotations) append them after the belt DOFs.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+from skfem import FacetBasis
+
+from . import forms
+from .kernels import DampingKernel, ElasticKernel, ElementTables, material_velocity
+from .mesh import DOF_NAMES
+from .pattern import Pattern
+
+
+@dataclass(frozen=True)
+class Support:
+    """Fixed DOFs at ``node``: a subset of rx, ry, drx, dry.
+
+    Fixed positions move by ``displacement`` [m] from the reference (scaled by the load factor in
+    statics); fixed slopes keep their reference value.
+    """
+
+    node: int
+    fix: tuple
+    displacement: tuple = (0.0, 0.0)
+
+    def __post_init__(self):
+        bad = [d for d in self.fix if d not in DOF_NAMES]
+        if bad or not self.fix:
+            raise ValueError(f"support fix must list DOFs among {DOF_NAMES}, got {self.fix!r}")
+
+
+@dataclass
+class Accumulator:
+    """What the model's pieces add up: a full residual and Jacobian pieces.
+
+    Belt element matrices (nel, 8, 8) go into ``element_K/C/M``; anything else (pulley
+    couplings, point loads) as (positions on the pattern, values) into ``extra_K/C/M``.
+    """
+
+    residual: np.ndarray
+    jacobian: bool
+    element_K: np.ndarray = None
+    element_C: np.ndarray = None
+    element_M: np.ndarray = None
+    extra_K: list = field(default_factory=list)
+    extra_C: list = field(default_factory=list)
+    extra_M: list = field(default_factory=list)
+
+    def add_element(self, kind, matrices, scale=1.0):
+        name = "element_" + kind
+        current = getattr(self, name)
+        term = matrices if scale == 1.0 else scale * matrices
+        setattr(self, name, term if current is None else current + term)
+
+    def add_extra(self, kind, positions, values):
+        getattr(self, "extra_" + kind).append((positions, values))
+
+
+@dataclass
+class State:
+    """Full DOF vectors and the parameters they are evaluated at."""
+
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    t: float
+    load: float
+    v0: float
+    dv0: float
+
+
+class BeltModel:
+    """A belt: mesh, section, reference configuration, supports, loads, transport and terms.
+
+    Parameters
+    ----------
+    mesh : BeltMesh
+    section : Section
+    reference : DOF vector of the reference configuration (``mesh.nodal_values(path)``)
+    K0 : reference curvature [1/m], a number or a callable of the reference arc length x
+    supports, loads : sequences of ``Support`` and ``loads.NodalLoad``
+    gravity : (gx, gy) [m/s^2] or None
+    transport : ``transport.Transport`` or None (the standard Lagrangian element)
+    terms : further force terms with the ``Term`` protocol (contact, pulleys)
+    assembly : "fast" (vectorised kernels) or "forms" (scikit-fem forms each iteration)
+    transport_form : "eq30" or "eq29" (the matrices of eq 29 with its surface terms)
+    path : the reference path, kept for output (optional)
+    """
+
+    def __init__(self, mesh, section, reference, *, K0=0.0, supports=(), loads=(), gravity=None,
+                 transport=None, terms=(), assembly="fast", transport_form="eq30", path=None):
+        if assembly not in ("fast", "forms"):
+            raise ValueError(f"assembly must be 'fast' or 'forms', got {assembly!r}")
+        if transport_form not in ("eq30", "eq29"):
+            raise ValueError(f"transport_form must be 'eq30' or 'eq29', got {transport_form!r}")
+        self.mesh = mesh
+        self.section = section
+        self.path = path
+        self.n_belt = mesh.n_dofs
+        self.reference = np.asarray(reference, dtype=float)
+        if self.reference.shape != (self.n_belt,):
+            raise ValueError("reference configuration does not match the mesh")
+        self.assembly = assembly
+        self.supports = tuple(supports)
+        self.loads = tuple(loads)
+        self.gravity = None if gravity is None else np.asarray(gravity, dtype=float)
+        self.transport = transport
+        self.terms = tuple(terms)
+
+        self.tables = ElementTables(mesh)
+        if not (callable(K0) or np.ndim(K0) == 0):
+            raise ValueError("K0 must be a number or a callable of the reference arc length x")
+        self._K0 = K0
+        self.K0 = (np.asarray(K0(mesh.basis.global_coordinates()[0]), dtype=float)
+                   if callable(K0) else float(K0))          # at the quadrature points
+        self.elastic = ElasticKernel(self.tables, section, self.K0)
+        self.damping = DampingKernel(self.tables, section) if section.has_damping else None
+
+        # DOF layout: belt DOFs, then the DOFs of each term
+        self.n_full = self.n_belt
+        for term in self.terms:
+            term.first_dof = self.n_full
+            self.n_full += term.n_dofs
+        self.fixed, self._fixed_displacement = self._support_dofs()
+        free = np.setdiff1d(np.arange(self.n_full), self.fixed)
+        blocks = [mesh.element_dofs] + [b for term in self.terms for b in term.blocks(self)]
+        self.pattern = Pattern(self.n_full, free, blocks)
+        self._element_positions = self.pattern.block_scatter(mesh.element_dofs)
+
+        self._assemble_constant_matrices(transport_form)
+        self._load_positions = [self.pattern.block_scatter(self._node_dofs(l.node)[:, None])[0]
+                                for l in self.loads]
+        for term in self.terms:
+            term.setup(self)
+        self.reference_full = np.concatenate([self.reference] +
+                                             [term.initial_dofs() for term in self.terms])
+        # sizes of an acceptable Newton update (positions relative to the belt length) and of a
+        # negligible force (one that strains the belt by 1e-6)
+        scale = np.ones(self.n_full)
+        scale[mesh.nodal_dofs[:2].ravel()] = mesh.length
+        self.dof_scale = scale[self.free]
+        self.force_scale = 1e-6 * section.EA
+
+    # ---- set-up -------------------------------------------------------------------------------
+
+    def _node_dofs(self, node):
+        return self.mesh.nodal_dofs[:, node]
+
+    def _support_dofs(self):
+        fixed, displacement = [], []
+        for s in self.supports:
+            for name in s.fix:
+                fixed.append(self.mesh.dof(name, s.node))
+                displacement.append({"rx": s.displacement[0], "ry": s.displacement[1]}.get(name, 0.0))
+        fixed = np.asarray(fixed, dtype=np.int64)
+        if np.unique(fixed).size != fixed.size:
+            raise ValueError("a DOF is fixed by more than one support")
+        order = np.argsort(fixed)
+        return fixed[order], np.asarray(displacement)[order]
+
+    def _assemble_constant_matrices(self, transport_form):
+        basis = self.mesh.basis
+        rhoA = self.section.rhoA
+
+        def local(form, **w):
+            return form.elemental(basis, **w).tolocal().transpose(0, 2, 1)
+
+        def full(elements):
+            rows = np.broadcast_to(self.mesh.element_dofs.T[:, :, None], elements.shape)
+            cols = np.broadcast_to(self.mesh.element_dofs.T[:, None, :], elements.shape)
+            return sp.csr_matrix((elements.ravel(), (rows.ravel(), cols.ravel())),
+                                 shape=(self.n_full, self.n_full))
+
+        self.element_mass = local(forms.mass, rhoA=rhoA)
+        if transport_form == "eq30":
+            self.element_gyroscopic = local(forms.gyroscopic, rhoA=rhoA)          # G_1
+            self.element_transport = local(forms.transport_stiffness, rhoA=rhoA)  # T_1
+            surface_G = surface_T = None
+        else:
+            self.element_gyroscopic = 0.5 * local(forms.gyroscopic_eq29, rhoA=rhoA)
+            self.element_transport = local(forms.transport_stiffness_eq29, rhoA=rhoA)
+            surface_G = surface_T = None
+            if not self.mesh.closed:
+                facets = FacetBasis(self.mesh.skfem_mesh, self.mesh.element)
+                surface_G = 0.5 * forms.gyroscopic_eq29_surface.assemble(facets, rhoA=rhoA)
+                surface_T = forms.transport_stiffness_eq29_surface.assemble(facets, rhoA=rhoA)
+        self.mass_matrix = full(self.element_mass)
+        self.gyroscopic_matrix = full(self.element_gyroscopic)
+        self.transport_matrix = full(self.element_transport)
+        self._surface = None
+        if surface_G is not None:
+            surface_G, surface_T = self._embed(surface_G), self._embed(surface_T)
+            self.gyroscopic_matrix = self.gyroscopic_matrix + surface_G
+            self.transport_matrix = self.transport_matrix + surface_T
+            self._surface = (self.pattern.data_of(surface_G), self.pattern.data_of(surface_T))
+        self.gravity_vector = np.zeros(self.n_full)
+        if self.gravity is not None:
+            self.gravity_vector[:self.n_belt] = forms.gravity.assemble(
+                basis, rhoA=rhoA, gx=self.gravity[0], gy=self.gravity[1])
+
+    def _embed(self, belt_matrix):
+        coo = sp.coo_matrix(belt_matrix)
+        return sp.csr_matrix((coo.data, (coo.row, coo.col)), shape=(self.n_full, self.n_full))
+
+    # ---- state vectors ------------------------------------------------------------------------
+
+    @property
+    def n(self):
+        """Number of unknowns (free DOFs)."""
+        return self.pattern.n
+
+    @property
+    def free(self):
+        return self.pattern.free
+
+    def prescribed(self, load=1.0):
+        """Full vector with the prescribed values at the fixed DOFs (the reference elsewhere)."""
+        q = self.reference_full.copy()
+        q[self.fixed] += load * self._fixed_displacement
+        return q
+
+    def expand(self, q, load=1.0):
+        """Full configuration from free DOFs."""
+        full = self.prescribed(load)
+        full[self.free] = q
+        return full
+
+    def expand_rate(self, v):
+        """Full velocity (or acceleration) from free DOFs: supports do not move in time."""
+        full = np.zeros(self.n_full)
+        full[self.free] = v
+        return full
+
+    def initial(self):
+        """Free DOFs of the reference configuration."""
+        return self.reference_full[self.free].copy()
+
+    def speed(self, t, v0=None):
+        """Transport speed and its rate at time t (``v0`` overrides with a constant speed)."""
+        if v0 is not None:
+            return float(v0), 0.0
+        if self.transport is None:
+            return 0.0, 0.0
+        return self.transport.speed(t), self.transport.acceleration(t)
+
+    # ---- the residual and its Jacobian --------------------------------------------------------
+
+    def evaluate(self, q, v=None, a=None, t=0.0, *, load=1.0, v0=None, coefficients=(1.0, 0.0, 0.0),
+                 jacobian=True, separate=False):
+        """Residual on the free DOFs and its Jacobian.
+
+        With ``separate=False`` the Jacobian is the CSR matrix cK dR/dq + cC dR/dq_t + cM dR/dq_tt
+        for ``coefficients`` = (cK, cC, cM); with ``separate=True`` a dict of the three matrices.
+        """
+        zeros = np.zeros(self.n)
+        speed, acceleration = self.speed(t, v0)
+        state = State(q=self.expand(q, load),
+                      v=self.expand_rate(zeros if v is None else v),
+                      a=self.expand_rate(zeros if a is None else a),
+                      t=t, load=load, v0=speed, dv0=acceleration)
+        acc = Accumulator(residual=np.zeros(self.n_full), jacobian=jacobian)
+        self._add_belt(state, acc)
+        for term in self.terms:
+            term.add(self, state, acc)
+        R = acc.residual[self.free]
+        if not jacobian:
+            return R, None
+        if separate:
+            return R, {k: self.pattern.matrix(self._data(acc, k)) for k in "KCM"}
+        cK, cC, cM = coefficients
+        data = self._combined_data(acc, cK, cC, cM)
+        return R, self.pattern.matrix(data)
+
+    def residual(self, q, v=None, a=None, t=0.0, **kwargs):
+        return self.evaluate(q, v, a, t, jacobian=False, **kwargs)[0]
+
+    def _data(self, acc, kind):
+        elements = getattr(acc, "element_" + kind)
+        data = (self.pattern.scatter(self._element_positions, elements) if elements is not None
+                else np.zeros(self.pattern.nnz))
+        for positions, values in getattr(acc, "extra_" + kind):
+            data += self.pattern.scatter(positions, values)
+        return data
+
+    def _combined_data(self, acc, cK, cC, cM):
+        elements = None
+        for kind, c in (("K", cK), ("C", cC), ("M", cM)):
+            e = getattr(acc, "element_" + kind)
+            if c != 0.0 and e is not None:
+                elements = c * e if elements is None else elements + c * e
+        data = (self.pattern.scatter(self._element_positions, elements) if elements is not None
+                else np.zeros(self.pattern.nnz))
+        for kind, c in (("K", cK), ("C", cC), ("M", cM)):
+            if c != 0.0:
+                for positions, values in getattr(acc, "extra_" + kind):
+                    data += self.pattern.scatter(positions, c * values)
+        return data
+
+    def _add_belt(self, s, acc):
+        R = acc.residual
+        q = s.q[:self.n_belt]
+        # inertia and transport, eq 30 (+ dv0/dt G_1 q for a time-dependent speed)
+        R += self.mass_matrix @ s.a
+        if s.v0 != 0.0 or s.dv0 != 0.0:
+            R += 2.0 * s.v0 * (self.gyroscopic_matrix @ s.v)
+            R += s.v0**2 * (self.transport_matrix @ s.q) + s.dv0 * (self.gyroscopic_matrix @ s.q)
+        # elastic forces, eq 39
+        fe, Ke = self._elastic(q, acc.jacobian)
+        R[:self.n_belt] += self.tables.gather(fe, self.n_belt)
+        if self.damping is not None:
+            fd, Kd, Cd = self._damping(q, s.v[:self.n_belt], s.v0, acc.jacobian)
+            R[:self.n_belt] += self.tables.gather(fd, self.n_belt)
+        # external loads
+        R -= s.load * self.gravity_vector
+        for load, positions in zip(self.loads, self._load_positions):
+            dofs = self._node_dofs(load.node)
+            f, df = load.generalised_force(s.q[dofs[2:]], self.reference[dofs[2:]])
+            R[dofs] -= s.load * f
+            if acc.jacobian:
+                acc.add_extra("K", positions, -s.load * df)
+        if not acc.jacobian:
+            return
+        acc.add_element("K", Ke)
+        acc.add_element("M", self.element_mass)
+        if self.damping is not None:
+            acc.add_element("K", Kd)
+            acc.add_element("C", Cd)
+        if s.v0 != 0.0 or s.dv0 != 0.0:
+            acc.add_element("C", self.element_gyroscopic, 2.0 * s.v0)
+            acc.add_element("K", self.element_transport, s.v0**2)
+            if s.dv0 != 0.0:
+                acc.add_element("K", self.element_gyroscopic, s.dv0)
+            if self._surface is not None:
+                surface_G, surface_T = self._surface
+                everywhere = np.arange(self.pattern.nnz)
+                acc.add_extra("C", everywhere, 2.0 * s.v0 * surface_G)
+                acc.add_extra("K", everywhere, s.v0**2 * surface_T + s.dv0 * surface_G)
+
+    def _elastic(self, q, jacobian):
+        if self.assembly == "fast":
+            return self.elastic.force_and_tangent(q, jacobian)
+        w = dict(r=self.mesh.basis.interpolate(q), EA=self.section.EA, EI=self.section.EI,
+                 K0=self.K0)
+        fe = forms.elastic_force.elemental(self.mesh.basis, **w).tolocal()
+        Ke = (forms.elastic_tangent.elemental(self.mesh.basis, **w).tolocal().transpose(0, 2, 1)
+              if jacobian else None)
+        return fe, Ke
+
+    def _damping(self, q, qdot, v0, jacobian):
+        if self.assembly == "fast":
+            return self.damping.force_and_matrices(q, qdot, v0, jacobian)
+        basis = self.mesh.basis
+        w = dict(r=basis.interpolate(q), rdot=basis.interpolate(qdot), v0=v0,
+                 d_EA=self.section.damping_EA, d_EI=self.section.damping_EI)
+        fd = forms.damping_force.elemental(basis, **w).tolocal()
+        if not jacobian:
+            return fd, None, None
+        Kd = forms.damping_stiffness.elemental(basis, **w).tolocal().transpose(0, 2, 1)
+        Cd = forms.damping_matrix.elemental(basis, **w).tolocal().transpose(0, 2, 1)
+        return fd, Kd, Cd
+
+    # ---- what the state means -----------------------------------------------------------------
+
+    def energies(self, q_full, v_full, t=0.0):
+        """Kinetic (eq 19, material velocity), strain (eq 38) and gravity energy [J]."""
+        v0, _ = self.speed(t)
+        qb, vb = q_full[:self.n_belt], v_full[:self.n_belt]
+        velocity = material_velocity(self.tables, vb, qb, v0)
+        kinetic = 0.5 * self.section.rhoA * self.tables.integrate(velocity[0]**2 + velocity[1]**2)
+        out = {"kinetic": kinetic, "strain": self.elastic.energy(qb),
+               "gravity": -float(self.gravity_vector[:self.n_belt] @ qb)}
+        for term in self.terms:
+            out.update(term.energies(self, q_full, v_full, t))
+        return out
+
+    def fields(self, q_full, x, v_full=None, t=0.0):
+        """Centreline quantities at reference arc lengths x (arrays of len(x)).
+
+        rx, ry [m]; axial_force N = EA eps [N]; bending_moment M = EI (K - K0) [N m];
+        curvature K (material curvature, eq 36) [1/m]; speed: material speed |r_t + v0 r'| [m/s].
+        """
+        qb = q_full[:self.n_belt]
+        r, d1, d2 = self.mesh.evaluate(qb, x)
+        eps = np.hypot(d1[0], d1[1]) - 1.0
+        K = (d1[0] * d2[1] - d1[1] * d2[0]) / (d1[0]**2 + d1[1]**2)
+        K0 = self._K0(x) if callable(self._K0) else self._K0
+        out = {"x": np.asarray(x, dtype=float), "rx": r[0], "ry": r[1], "drx": d1[0], "dry": d1[1],
+               "axial_force": self.section.EA * eps, "bending_moment": self.section.EI * (K - K0),
+               "curvature": K, "strain": eps}
+        v0, _ = self.speed(t)
+        rt = self.mesh.evaluate(v_full[:self.n_belt], x, 0)[0] if v_full is not None else 0.0 * r
+        velocity = rt + v0 * d1
+        out["speed"] = np.hypot(velocity[0], velocity[1])
+        return out

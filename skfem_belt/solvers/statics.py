@@ -1,0 +1,74 @@
+"""Static equilibrium by Newton's method with adaptive load stepping.
+
+The model's loads and prescribed support displacements are scaled by a load factor that goes
+from 0 to 1.  A load step whose Newton iteration fails is halved; if it gets smaller than
+``min_step`` the solve stops with a ``SolverError`` that carries the last converged state.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .newton import NewtonSettings, SolverError, newton
+
+
+@dataclass
+class LoadPath:
+    """Converged states along the load path."""
+
+    load: list = field(default_factory=list)
+    states: list = field(default_factory=list)
+    iterations: list = field(default_factory=list)
+
+    def append(self, load, q, iterations):
+        self.load.append(float(load))
+        self.states.append(q.copy())
+        self.iterations.append(int(iterations))
+
+    @property
+    def final(self):
+        return self.states[-1]
+
+    @property
+    def newton_iterations(self):
+        return int(sum(self.iterations))
+
+
+def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_step=1e-4,
+                 v0=None, progress=None, on_step=None):
+    """Equilibrium of ``model`` at load factor 1, reached in ``load_steps`` (adaptive) steps.
+
+    ``v0`` solves the stationary equations (eq 31) at that transport speed instead.
+    ``on_step(load, q)`` is called after each converged step (monitoring, stability checks).
+    Returns a ``LoadPath``.
+    """
+    if int(load_steps) != load_steps or load_steps < 1:
+        raise ValueError(f"load_steps must be a positive whole number, got {load_steps!r}")
+    q = model.initial() if q0 is None else np.array(q0, dtype=float)
+    path = LoadPath()
+    path.append(0.0, q, 0)
+    scale = model.dof_scale
+    force_scale = model.force_scale
+    step = 1.0 / load_steps
+    load, previous = 0.0, None
+    while load < 1.0 - 1e-12:
+        target = min(1.0, load + step)
+        guess = q if previous is None else q + (q - previous[1]) * (target - load) / (load - previous[0])
+        result = newton(lambda x: model.evaluate(x, load=target, v0=v0), guess, settings,
+                        scale, force_scale)
+        if not result.converged:
+            step *= 0.5
+            if step < min_step:
+                raise SolverError(f"static solve failed at load factor {target:.6g} "
+                                  f"({result.reason}); last converged load factor {load:.6g}",
+                                  last=path)
+            continue
+        previous = (load, q)
+        load, q = target, result.x
+        path.append(load, q, result.iterations)
+        if progress is not None:
+            progress(f"load {load:.4f}: {result.iterations} Newton iterations")
+        if on_step is not None:
+            on_step(load, q)
+        if result.iterations <= 3:
+            step = min(2.0 * step, 1.0 / load_steps)
+    return path
