@@ -2,11 +2,13 @@
 import numpy as np
 
 from . import path as paths
+from .functions import PiecewiseLinear
 from .loads import NodalLoad
 from .mesh import BeltMesh
 from .model import BeltModel, Support
 from .schema import SceneError
 from .section import Section
+from .transport import Transport
 
 
 def build_section(belt):
@@ -117,8 +119,14 @@ def build_model(scene, **options):
              for i, l in enumerate(data["load"])]
     gravity = data["gravity"]["g"] if "gravity" in data else None
     K0 = _reference_curvature(path) if data["path"]["stress_free"] == "path" else 0.0
+    transport, form = None, "eq30"
+    if "transport" in data:
+        speed = data["transport"]["v0"]
+        transport = Transport(PiecewiseLinear(speed["times"], speed["values"]))
+        form = data["transport"]["form"]
     return BeltModel(mesh, section, mesh.nodal_values(path), K0=K0, supports=supports,
-                     loads=loads, gravity=gravity, path=path, **options)
+                     loads=loads, gravity=gravity, transport=transport, transport_form=form,
+                     path=path, **options)
 
 
 def _reference_curvature(path):

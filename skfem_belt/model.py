@@ -254,6 +254,13 @@ class BeltModel:
             return 0.0, 0.0
         return self.transport.speed(t), self.transport.acceleration(t)
 
+    def breakpoints(self):
+        """Times where prescribed functions have kinks; time steps land on them."""
+        times = set(self.transport.function.times) if self.transport is not None else set()
+        for term in self.terms:
+            times.update(term.breakpoints())
+        return sorted(times)
+
     # ---- the residual and its Jacobian --------------------------------------------------------
 
     def evaluate(self, q, v=None, a=None, t=0.0, *, load=1.0, v0=None, coefficients=(1.0, 0.0, 0.0),
@@ -372,9 +379,9 @@ class BeltModel:
 
     # ---- what the state means -----------------------------------------------------------------
 
-    def energies(self, q_full, v_full, t=0.0):
+    def energies(self, q_full, v_full, t=0.0, v0=None):
         """Kinetic (eq 19, material velocity), strain (eq 38) and gravity energy [J]."""
-        v0, _ = self.speed(t)
+        v0, _ = self.speed(t, v0)
         qb, vb = q_full[:self.n_belt], v_full[:self.n_belt]
         velocity = material_velocity(self.tables, vb, qb, v0)
         kinetic = 0.5 * self.section.rhoA * self.tables.integrate(velocity[0]**2 + velocity[1]**2)
@@ -384,7 +391,7 @@ class BeltModel:
             out.update(term.energies(self, q_full, v_full, t))
         return out
 
-    def fields(self, q_full, x, v_full=None, t=0.0):
+    def fields(self, q_full, x, v_full=None, t=0.0, v0=None):
         """Centreline quantities at reference arc lengths x (arrays of len(x)).
 
         rx, ry [m]; axial_force N = EA eps [N]; bending_moment M = EI (K - K0) [N m];
@@ -398,7 +405,7 @@ class BeltModel:
         out = {"x": np.asarray(x, dtype=float), "rx": r[0], "ry": r[1], "drx": d1[0], "dry": d1[1],
                "axial_force": self.section.EA * eps, "bending_moment": self.section.EI * (K - K0),
                "curvature": K, "strain": eps}
-        v0, _ = self.speed(t)
+        v0, _ = self.speed(t, v0)
         rt = self.mesh.evaluate(v_full[:self.n_belt], x, 0)[0] if v_full is not None else 0.0 * r
         velocity = rt + v0 * d1
         out["speed"] = np.hypot(velocity[0], velocity[1])

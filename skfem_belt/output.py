@@ -57,11 +57,11 @@ class CsvAppender:
         self.file.close()
 
 
-def belt_polyline(model, q_full, v_full=None, t=0.0, points_per_element=16):
+def belt_polyline(model, q_full, v_full=None, t=0.0, points_per_element=16, v0=None):
     """meshio mesh of the deformed centreline, sampled finely enough to show the cubic shape."""
     mesh = model.mesh
     x = mesh.sample(points_per_element)
-    f = model.fields(q_full, x, v_full, t)
+    f = model.fields(q_full, x, v_full, t, v0)
     points = np.column_stack((f["rx"], f["ry"], np.zeros_like(x)))
     n = x.size
     cells = np.column_stack((np.arange(n - 1), np.arange(1, n)))

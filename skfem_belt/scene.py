@@ -86,15 +86,65 @@ GRAVITY = Table("gravity", "distributed weight rhoA g", {
     "g": Key("vector2", "gravitational acceleration", unit="m/s^2", required=True),
 })
 
-ANALYSIS = Table("analysis", "what to compute", {
-    "kind": Key("string", "analysis", default="static", choices=("static",)),
-    "load_steps": Key("integer", "load steps from 0 to the full load (halved on failure)",
-                      default=10, minimum=1),
+_NEWTON = {
+    "kind": Key("string", "analysis", default="static",
+                choices=("static", "stationary", "dynamic", "modes")),
     "tolerance": Key("number", "Newton tolerance on the update (positions relative to the belt "
                      "length)", default=1e-10, minimum=0.0, exclusive=True),
     "max_iterations": Key("integer", "Newton iterations per step", default=25, minimum=1),
-    "stability": Key("bool", "track the lowest eigenvalues of the tangent along the load path "
-                     "and report where it becomes singular (buckling)", default=False),
+    "load_steps": Key("integer", "load steps from 0 to the full load (halved on failure)",
+                      default=10, minimum=1),
+}
+_SPEED_STEPS = Key("integer", "continuation steps in v0 from the static state to the "
+                   "transport speed", default=10, minimum=1)
+
+ANALYSIS = Table("analysis", "what to compute", _NEWTON, variants={
+    "static": {
+        "stability": Key("bool", "track the lowest eigenvalue of the tangent along the load path "
+                         "and report where it becomes singular (buckling)", default=False)},
+    "stationary": {"speed_steps": _SPEED_STEPS},
+    "dynamic": {
+        "t_end": Key("number", "end time", unit="s", required=True, minimum=0.0, exclusive=True),
+        "dt": Key("number", "initial time step", unit="s", required=True, minimum=0.0,
+                  exclusive=True),
+        "dt_min": Key("number", "smallest step before giving up (default dt/1e4)", unit="s",
+                      minimum=0.0, exclusive=True),
+        "dt_max": Key("number", "largest step (default dt)", unit="s", minimum=0.0,
+                      exclusive=True),
+        "scheme": Key("string", "time integrator", default="trapezoidal",
+                      choices=("trapezoidal", "newmark", "hht", "generalized_alpha")),
+        "rho_inf": Key("number", "spectral radius at infinite frequency (hht: 0.5-1, "
+                       "generalized_alpha: 0-1)", default=0.8, minimum=0.0, maximum=1.0),
+        "beta": Key("number", "Newmark beta", default=0.25, minimum=0.0, exclusive=True,
+                    maximum=0.5),
+        "gamma": Key("number", "Newmark gamma", default=0.5, minimum=0.5, maximum=1.0),
+        "output_every": Key("integer", "write a .vtu frame every N steps", default=10,
+                            minimum=1),
+        "initial": Key("string", "initial state: at rest in the reference configuration, the "
+                       "static or stationary solution, or a saved state.npz", default="rest",
+                       choices=("rest", "static", "stationary", "file")),
+        "initial_state": Key("string", "state.npz of an earlier run (with initial = \"file\")"),
+        "speed_steps": _SPEED_STEPS},
+    "modes": {
+        "modes": Key("integer", "how many eigenmodes to report per speed", default=6, minimum=1),
+        "v0_values": Key("numbers", "transport speeds of a sweep (default: [transport] v0)",
+                         unit="m/s"),
+        "speed_steps": _SPEED_STEPS},
+})
+
+TRANSPORT = Table("transport", "axial transport speed of the material through the mesh", {
+    "v0": Key("time_function", "speed v0 (a number, or {times = [...], values = [...]} for a "
+              "piecewise linear v0(t))", unit="m/s", required=True),
+    "form": Key("string", "transport terms as eq 30 or as eq 29 with its surface terms",
+                default="eq30", choices=("eq30", "eq29")),
+})
+
+PROBE = Table("probe", "a named point whose values go into history.csv as <name>.<quantity>", {
+    "name": Key("string", "column prefix", required=True),
+    "at": Key("location", '"start", "end" or an arc length', required=True, unit="m"),
+    "quantities": Key("strings", "what to record", default=["rx", "ry"],
+                      choices=("rx", "ry", "drx", "dry", "axial_force", "bending_moment",
+                               "curvature", "speed")),
 })
 
 OUTPUT = Table("output", "where and how finely results are written", {
@@ -106,8 +156,9 @@ OUTPUT = Table("output", "where and how finely results are written", {
 })
 
 TABLES = {"belt": BELT, "path": PATH, "mesh": MESH, "support": SUPPORT, "load": LOAD,
-          "gravity": GRAVITY, "analysis": ANALYSIS, "output": OUTPUT}
-ARRAYS = ("support", "load")                 # [[support]], [[load]]: arrays of tables
+          "gravity": GRAVITY, "transport": TRANSPORT, "analysis": ANALYSIS, "probe": PROBE,
+          "output": OUTPUT}
+ARRAYS = ("support", "load", "probe")        # [[support]], [[load]], [[probe]]: arrays of tables
 REQUIRED = ("belt", "path", "mesh")
 
 
@@ -170,7 +221,21 @@ def check(data):
     _check_belt(out["belt"])
     _check_mesh(out["mesh"])
     _check_chain(out["path"])
+    _check_analysis(out["analysis"])
+    names = [p["name"] for p in out["probe"]]
+    if len(set(names)) != len(names):
+        raise SceneError(f"probe names must be distinct, got {names}")
     return out
+
+
+def _check_analysis(analysis):
+    if analysis["kind"] == "dynamic":
+        if (analysis["initial"] == "file") != ("initial_state" in analysis):
+            raise SceneError('analysis.initial_state: give it exactly when analysis.initial = '
+                             '"file"')
+        if analysis.get("dt_max", analysis["dt"]) < analysis["dt"]:
+            raise SceneError(f"analysis.dt_max = {analysis['dt_max']}: must be >= dt = "
+                             f"{analysis['dt']}")
 
 
 def _check_belt(belt):

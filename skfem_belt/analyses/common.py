@@ -63,17 +63,39 @@ def nodal_table(model, q_full):
     return table
 
 
-def write_state(out, scene, model, q_full, v_full=None, t=0.0, extra_columns=()):
-    """nodes.csv, profile.csv and belt.vtu of one state; returns (nodes, profile)."""
+def write_state(out, scene, model, q_full, v_full=None, t=0.0, v0=None, extra_columns=()):
+    """nodes.csv, profile.csv, belt.vtu and state.npz of one state; returns (nodes, profile)."""
     settings = scene["output"]
     nodes = nodal_table(model, q_full)
     write_csv(out / "nodes.csv", nodes)
-    fields = model.fields(q_full, model.mesh.sample(settings["points_per_element"]), v_full, t)
+    fields = model.fields(q_full, model.mesh.sample(settings["points_per_element"]), v_full, t, v0)
     profile = {name: fields[name] for name in PROFILE_COLUMNS + tuple(extra_columns)}
     write_csv(out / "profile.csv", profile)
     write_vtu(out / "belt.vtu", belt_polyline(model, q_full, v_full, t,
-                                              settings["vtu_points_per_element"]))
+                                              settings["vtu_points_per_element"], v0))
+    save_state(out / "state.npz", q_full, v_full, t)
     return nodes, profile
+
+
+def save_state(path, q_full, v_full=None, t=0.0):
+    """A state to start a later run from ([analysis] initial = "file")."""
+    v_full = np.zeros_like(q_full) if v_full is None else v_full
+    np.savez(path, q=q_full, v=v_full, t=t)
+
+
+def load_state(path, model):
+    """(q_free, v_free) of a saved state; checks that it fits the model."""
+    from ..schema import SceneError
+    try:
+        data = np.load(path)
+        q, v = data["q"], data["v"]
+    except (OSError, KeyError, ValueError) as err:
+        raise SceneError(f"analysis.initial_state = \"{path}\": cannot read a saved state "
+                         f"({err})") from None
+    if q.shape != (model.n_full,) or v.shape != (model.n_full,):
+        raise SceneError(f"analysis.initial_state = \"{path}\": the state has {q.size} DOFs, "
+                         f"the model {model.n_full}")
+    return q[model.free], v[model.free]
 
 
 def finish(out, result, message=None):

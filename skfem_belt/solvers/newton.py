@@ -15,14 +15,17 @@ class SolverError(RuntimeError):
 
 @dataclass(frozen=True)
 class NewtonSettings:
-    """Convergence: max |dx_i| / scale_i <= ``tol`` and max |R| <= ``residual_tol`` * R_ref.
+    """Convergence: the last update is negligible, max |dx_i| / scale_i <= ``tol``.
 
-    R_ref is the largest of the first residual of the solve and the caller's force scale, so
-    a converged state has both a negligible update and a residual reduced by ``residual_tol``.
+    With the consistent tangent Newton converges quadratically, so the update of a step
+    bounds the error of the iterate it started from, and the new iterate is far more accurate
+    still.  A residual test would need a force scale that survives round-off in the inertia
+    terms (they grow like 1/dt^2), which the update test does not.  A start that is already
+    in equilibrium (max |R| <= ``residual_tol`` times the caller's force scale) returns at once.
     """
 
     tol: float = 1e-10
-    residual_tol: float = 1e-8
+    residual_tol: float = 1e-10
     max_iterations: int = 25
 
     def __post_init__(self):
@@ -35,7 +38,7 @@ class NewtonResult:
     x: np.ndarray
     converged: bool
     iterations: int
-    residual: float
+    residual: float            # max |R| at the start of the last iteration
     reason: str = ""
 
 
@@ -61,7 +64,6 @@ def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0):
     r = float(np.max(np.abs(R), initial=0.0))
     if force_scale > 0.0 and r <= settings.residual_tol * force_scale:
         return NewtonResult(x, True, 0, r)
-    r_ref = max(r, force_scale)
     for k in range(1, settings.max_iterations + 1):
         if not np.all(np.isfinite(R)):
             return NewtonResult(x, False, k - 1, np.inf, "the residual is not finite")
@@ -69,9 +71,9 @@ def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0):
         if not np.all(np.isfinite(dx)):
             return NewtonResult(x, False, k, np.inf, "the Newton update is not finite")
         x += dx
+        if np.max(np.abs(dx) / scale, initial=0.0) <= settings.tol:
+            return NewtonResult(x, True, k, r)
         R, J = evaluate(x)
         r = float(np.max(np.abs(R), initial=0.0))
-        if np.max(np.abs(dx) / scale, initial=0.0) <= settings.tol and r <= settings.residual_tol * r_ref:
-            return NewtonResult(x, True, k, r)
     return NewtonResult(x, False, settings.max_iterations, r,
                         f"no convergence in {settings.max_iterations} Newton iterations")

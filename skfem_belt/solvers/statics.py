@@ -53,8 +53,12 @@ def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_s
     while load < 1.0 - 1e-12:
         target = min(1.0, load + step)
         guess = q if previous is None else q + (q - previous[1]) * (target - load) / (load - previous[0])
-        result = newton(lambda x: model.evaluate(x, load=target, v0=v0), guess, settings,
-                        scale, force_scale)
+        try:
+            result = newton(lambda x: model.evaluate(x, load=target, v0=v0), guess, settings,
+                            scale, force_scale)
+        except SolverError as err:
+            raise SolverError(f"static solve stopped at load factor {target:.6g}: {err}; "
+                              f"last converged load factor {load:.6g}", last=path) from None
         if not result.converged:
             step *= 0.5
             if step < min_step:

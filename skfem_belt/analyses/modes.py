@@ -1,0 +1,73 @@
+"""Stability analysis ("modes"): the gyroscopic eigenproblem about stationary states."""
+import numpy as np
+
+from ..output import write_csv
+from ..plots import plot_modes
+from ..solvers.eigen import classify, quadratic_eigenvalues
+from ..solvers.newton import SolverError, newton
+from .common import Clock, Result, finish, newton_settings, output_dir, write_state
+from .stationary import stationary_state, target_speed
+
+
+def modes_at(model, q, v0, count):
+    """Eigenvalues (complex, one per conjugate pair) of the linearisation about q at speed v0."""
+    _, mats = model.evaluate(q, v0=v0, separate=True)
+    return quadratic_eigenvalues(mats["K"], mats["C"], mats["M"], count)
+
+
+def run_modes(scene, model, out=None, progress=None):
+    analysis = scene["analysis"]
+    out = output_dir(scene, out)
+    clock = Clock()
+    settings = newton_settings(analysis)
+    speeds = sorted(analysis.get("v0_values", [target_speed(scene)]))
+    count = analysis["modes"]
+    # the static state, then each speed's stationary state from the previous one; beyond a
+    # critical speed the (unstable) stationary branch is followed: its modes show the instability
+    q, info, failure = stationary_state(scene, model, 0.0, progress)
+    rows = {"v0": [], "mode": [], "omega": [], "growth": []}
+    per_speed = []
+    iterations = info["newton_iterations"]
+    for v0 in speeds:
+        if failure:
+            break
+        result = newton(lambda x: model.evaluate(x, v0=v0), q, settings, model.dof_scale,
+                        model.force_scale)
+        iterations += result.iterations
+        if not result.converged:
+            failure = f"no stationary state at v0 = {v0:g} m/s ({result.reason})"
+            break
+        q = result.x
+        try:
+            values = modes_at(model, q, v0, count)
+        except (SolverError, ValueError, RuntimeError) as err:
+            failure = f"eigenvalue solve failed at v0 = {v0:g} m/s: {err}"
+            break
+        state = classify(values)
+        per_speed.append({"v0": v0, "stability": state})
+        for k, lam in enumerate(values, start=1):
+            rows["v0"].append(v0)
+            rows["mode"].append(k)
+            rows["omega"].append(abs(lam.imag))
+            rows["growth"].append(lam.real)
+        if progress is not None:
+            progress(f"v0 = {v0:g} m/s: {state}, omega = "
+                     + ", ".join(f"{abs(l.imag):.4g}" for l in values))
+    write_csv(out / "modes.csv", rows)
+    if rows["v0"]:
+        plot_modes(out / "modes.png", rows)
+    first = {kind: next((s["v0"] for s in per_speed if s["stability"] == kind), None)
+             for kind in ("divergence", "flutter")}
+    summary = {"kind": "modes", "converged": failure is None, "wall_time_s": clock.elapsed,
+               "newton_iterations": iterations, "speeds": per_speed,
+               "divergence": first["divergence"] is not None, "divergence_v0": first["divergence"],
+               "flutter": first["flutter"] is not None, "flutter_v0": first["flutter"]}
+    if failure:
+        summary["error"] = failure
+    summary["scene"] = scene.data
+    q_full = model.expand(q)
+    nodes, profile = write_state(out, scene, model, q_full,
+                                 v0=per_speed[-1]["v0"] if per_speed else 0.0)
+    result = Result("modes", failure is None, summary, model, q_full, nodes=nodes,
+                    profile=profile, out=out, extra={"modes": {k: np.array(v) for k, v in rows.items()}})
+    return finish(out, result, failure)

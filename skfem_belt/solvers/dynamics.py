@@ -1,0 +1,121 @@
+"""Implicit time integration with Newton iterations and step-size control.
+
+The problem is anything with ``evaluate(q, v, a, t, coefficients=(cK, cC, cM))`` returning the
+residual and cK dR/dq + cC dR/dv + cM dR/da, plus ``dof_scale`` and ``force_scale`` for Newton's
+convergence test.  The time loop knows nothing about belts: the scheme (``schemes.Scheme``)
+says how a step is formed, the ``StepControl`` how long the next one is, the ``observer`` what
+is recorded.  Kept apart as in diffrax (solver, step-size controller, saved output).
+"""
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from .newton import NewtonResult, NewtonSettings, SolverError, factorize, newton
+
+
+@dataclass(frozen=True)
+class StepControl:
+    """Step sizes [s]: start with ``dt``, halve (``shrink``) when Newton fails, grow by ``grow``
+    after ``patience`` consecutive steps that needed at most ``easy_iterations`` iterations;
+    always within [dt_min, dt_max]."""
+
+    dt: float
+    dt_min: float = None
+    dt_max: float = None
+    shrink: float = 0.5
+    grow: float = 1.25
+    easy_iterations: int = 3
+    patience: int = 5
+
+    def __post_init__(self):
+        if not self.dt > 0.0:
+            raise ValueError(f"the time step dt must be positive, got {self.dt}")
+        object.__setattr__(self, "dt_min", self.dt * 1e-4 if self.dt_min is None else self.dt_min)
+        object.__setattr__(self, "dt_max", self.dt if self.dt_max is None else self.dt_max)
+        if not 0.0 < self.dt_min <= self.dt <= self.dt_max:
+            raise ValueError(f"time steps must satisfy 0 < dt_min <= dt <= dt_max (got "
+                             f"{self.dt_min}, {self.dt}, {self.dt_max})")
+        if not (0.0 < self.shrink < 1.0 and self.grow >= 1.0):
+            raise ValueError("step control needs 0 < shrink < 1 and grow >= 1")
+
+
+@dataclass
+class Step:
+    """One accepted step: the state at its end and how it was reached."""
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    h: float
+    iterations: int
+    index: int
+
+
+def initial_acceleration(problem, q, v, t):
+    """a_0 from the equations of motion at t_0 (they are linear in the acceleration)."""
+    zero = np.zeros_like(q)
+    R, M = problem.evaluate(q, v, zero, t, coefficients=(0.0, 0.0, 1.0))
+    return factorize(M).solve(-R)
+
+
+def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettings(),
+              observer=None, a0=None, stops=(), progress=None, progress_every=2.0):
+    """Integrate from t0 to t_end; calls ``observer(step)`` after each accepted step.
+
+    ``stops`` are times the steps must land on (kinks of prescribed functions).  Raises a
+    ``SolverError`` whose ``last`` is the last accepted ``Step`` if the step size would have to
+    fall below ``control.dt_min``.  Returns the final ``Step``.
+    """
+    if not t_end > t0:
+        raise ValueError(f"t_end must be after the start time {t0}, got {t_end}")
+    q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
+    a = initial_acceleration(problem, q, v, t0) if a0 is None else np.array(a0, dtype=float)
+    t, h, streak, index = t0, control.dt, 0, 0
+    stops = sorted(s for s in stops if t0 < s < t_end) + [t_end]
+    last = Step(t, q, v, a, 0.0, 0, 0)
+    wall, reported = time.perf_counter(), time.perf_counter()
+    while t < t_end - 1e-12 * max(1.0, abs(t_end)):
+        next_stop = next(s for s in stops if s > t + 1e-12 * max(1.0, abs(t)))
+        step = min(h, next_stop - t)
+        if next_stop - (t + step) < 1e-3 * step:      # do not leave a sliver before a stop
+            step = next_stop - t
+        result = _step(problem, scheme, settings, q, v, a, t, step)
+        if not result.converged:
+            h = step * control.shrink
+            streak = 0
+            if h < control.dt_min:
+                raise SolverError(f"time step fell below dt_min = {control.dt_min:g} s at "
+                                  f"t = {t:.6g} s ({result.reason})", last=last)
+            continue
+        q_new = result.x
+        v_new, a_new = scheme.rates(q_new, q, v, a, step)
+        t, q, v, a = (next_stop if step == next_stop - t else t + step), q_new, v_new, a_new
+        index += 1
+        last = Step(t, q, v, a, step, result.iterations, index)
+        if observer is not None:
+            observer(last)
+        streak = streak + 1 if result.iterations <= control.easy_iterations else 0
+        if streak >= control.patience:
+            h, streak = min(h * control.grow, control.dt_max), 0
+        if progress is not None and time.perf_counter() - reported > progress_every:
+            reported = time.perf_counter()
+            progress(f"t = {t:.6g} s of {t_end:g} s, step {index}, dt = {step:.3g} s, "
+                     f"{result.iterations} Newton iterations, {reported - wall:.1f} s wall")
+    return last
+
+
+def _step(problem, scheme, settings, q, v, a, t, h):
+    coefficients = scheme.coefficients(h)
+
+    def evaluate(q_new):
+        v_new, a_new = scheme.rates(q_new, q, v, a, h)
+        qs, vs, as_, ts = scheme.stage(q_new, v_new, a_new, q, v, a, t, h)
+        return problem.evaluate(qs, vs, as_, ts, coefficients=coefficients)
+
+    try:
+        return newton(evaluate, scheme.predict(q, v, a, h), settings, problem.dof_scale,
+                      problem.force_scale)
+    except SolverError as err:            # a singular matrix at this step size: try smaller
+        return NewtonResult(q, False, 0, np.inf, str(err))

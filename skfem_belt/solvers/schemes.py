@@ -1,0 +1,72 @@
+"""The generalised-alpha family of implicit schemes for M q_tt + N(q, q_t, t) = 0.
+
+One step from (q_n, v_n, a_n) to t_{n+1} = t_n + h (Chung & Hulbert 1993):
+
+    q_{n+1} = q_n + h v_n + h^2 ((1/2 - beta) a_n + beta a_{n+1})
+    v_{n+1} = v_n + h ((1 - gamma) a_n + gamma a_{n+1})
+    R(q_{n+1-af}, v_{n+1-af}, a_{n+1-am}, t_{n+1-af}) = 0,   y_{n+1-a} = (1 - a) y_{n+1} + a y_n.
+
+Members: Newmark (am = af = 0; the trapezoidal rule beta = 1/4, gamma = 1/2 conserves the
+energy of linear systems), HHT-alpha (am = 0) and generalised-alpha, both second-order and
+with a spectral radius rho_inf in [0, 1] at infinite frequency: per step, the highest modes
+are multiplied by rho_inf.  The unknown of the step is q_{n+1}.
+"""
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Scheme:
+    alpha_m: float
+    alpha_f: float
+    beta: float
+    gamma: float
+    name: str = "newmark"
+
+    @classmethod
+    def newmark(cls, beta=0.25, gamma=0.5):
+        if not (0.0 < beta <= 0.5 and 0.5 <= gamma <= 1.0):
+            raise ValueError(f"Newmark needs 0 < beta <= 1/2 and 1/2 <= gamma <= 1 (got "
+                             f"beta={beta}, gamma={gamma})")
+        return cls(0.0, 0.0, beta, gamma, "newmark")
+
+    @classmethod
+    def trapezoidal(cls):
+        return cls.newmark(0.25, 0.5)
+
+    @classmethod
+    def hht(cls, rho_inf):
+        """HHT-alpha; rho_inf in [1/2, 1] (alpha = (1 - rho_inf) / (1 + rho_inf) <= 1/3)."""
+        if not 0.5 <= rho_inf <= 1.0:
+            raise ValueError(f"HHT-alpha needs 1/2 <= rho_inf <= 1, got {rho_inf}")
+        alpha = (1.0 - rho_inf) / (1.0 + rho_inf)
+        return cls(0.0, alpha, 0.25 * (1.0 + alpha) ** 2, 0.5 + alpha, "hht")
+
+    @classmethod
+    def generalized_alpha(cls, rho_inf):
+        if not 0.0 <= rho_inf <= 1.0:
+            raise ValueError(f"generalised-alpha needs 0 <= rho_inf <= 1, got {rho_inf}")
+        am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
+        af = rho_inf / (rho_inf + 1.0)
+        return cls(am, af, 0.25 * (1.0 - am + af) ** 2, 0.5 - am + af, "generalized_alpha")
+
+    def predict(self, q, v, a, h):
+        """Start of Newton: the q_{n+1} of an unchanged acceleration."""
+        return q + h * v + 0.5 * h * h * a
+
+    def rates(self, q_new, q, v, a, h):
+        """a_{n+1} and v_{n+1} that go with a trial q_{n+1}."""
+        a_new = (q_new - q - h * v) / (self.beta * h * h) - (0.5 / self.beta - 1.0) * a
+        v_new = v + h * ((1.0 - self.gamma) * a + self.gamma * a_new)
+        return v_new, a_new
+
+    def stage(self, q_new, v_new, a_new, q, v, a, t, h):
+        """Where the residual is evaluated: (q, v, a, t) at the scheme's intermediate point."""
+        af, am = self.alpha_f, self.alpha_m
+        return ((1.0 - af) * q_new + af * q, (1.0 - af) * v_new + af * v,
+                (1.0 - am) * a_new + am * a, t + (1.0 - af) * h)
+
+    def coefficients(self, h):
+        """(cK, cC, cM): d(residual)/d q_{n+1} = cK K + cC C + cM M."""
+        af, am = self.alpha_f, self.alpha_m
+        return ((1.0 - af), (1.0 - af) * self.gamma / (self.beta * h),
+                (1.0 - am) / (self.beta * h * h))

@@ -1,0 +1,98 @@
+"""Stationary states of an axially moving belt (eq 31) by continuation in the speed v0.
+
+Starting from an equilibrium at some speed, v0 is increased in steps to the target; at every
+converged state the lowest eigenvalue of the (symmetric part of the) tangent is tracked.  When
+it changes sign the belt has passed a critical (divergence) speed: the crossing is located and
+the solve stops with a ``CriticalSpeed`` error that names it, instead of a Newton loop that
+wanders off on an unstable branch.
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .newton import NewtonSettings, SolverError, newton
+from .stability import locate_crossing, lowest_eigenvalue
+
+
+class CriticalSpeed(SolverError):
+    """The tangent became singular at ``speed`` [m/s]; ``last`` is the path up to there."""
+
+    def __init__(self, speed, last):
+        super().__init__(f"critical transport speed reached at v0 = {speed:.6g} m/s: the "
+                         "stationary state loses stability there (the tangent is singular)",
+                         last=last)
+        self.speed = speed
+
+
+@dataclass
+class SpeedPath:
+    speeds: list = field(default_factory=list)
+    states: list = field(default_factory=list)
+    iterations: list = field(default_factory=list)
+    eigenvalues: list = field(default_factory=list)
+
+    def append(self, v0, q, iterations, eigenvalue):
+        self.speeds.append(float(v0))
+        self.states.append(q.copy())
+        self.iterations.append(int(iterations))
+        self.eigenvalues.append(float(eigenvalue))
+
+    @property
+    def final(self):
+        return self.states[-1]
+
+    @property
+    def newton_iterations(self):
+        return int(sum(self.iterations))
+
+
+def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSettings(), load=1.0,
+                      stop_at_critical=True, progress=None):
+    """Stationary states from ``v0_start`` (where q0 is an equilibrium) to ``v0_end``."""
+    def solve(v0, guess):
+        result = newton(lambda x: model.evaluate(x, load=load, v0=v0), guess, settings,
+                        model.dof_scale, model.force_scale)
+        return result
+
+    def eigenvalue(v0, q):
+        return lowest_eigenvalue(model.evaluate(q, load=load, v0=v0)[1])
+
+    path = SpeedPath()
+    first = solve(v0_start, q0)
+    if not first.converged:
+        raise SolverError(f"no stationary state at v0 = {v0_start:g} m/s ({first.reason})",
+                          last=path)
+    path.append(v0_start, first.x, first.iterations, eigenvalue(v0_start, first.x))
+    speeds = np.linspace(v0_start, v0_end, steps + 1)[1:]
+    k, v_prev = 0, v0_start
+    while k < len(speeds):
+        v0 = speeds[k]
+        q_prev = path.final
+        if len(path.states) > 1:                          # secant predictor
+            ds = path.speeds[-1] - path.speeds[-2]
+            guess = q_prev + (q_prev - path.states[-2]) * (v0 - v_prev) / ds
+        else:
+            guess = q_prev
+        result = solve(v0, guess)
+        if not result.converged:
+            half = 0.5 * (v_prev + v0)
+            if abs(v0 - v_prev) < 1e-6 * max(abs(v0_end), 1e-12):
+                raise SolverError(f"stationary solve failed at v0 = {v0:.6g} m/s "
+                                  f"({result.reason})", last=path)
+            speeds = np.insert(speeds, k, half)
+            continue
+        value = eigenvalue(v0, result.x)
+        if stop_at_critical and path.eigenvalues[-1] > 0.0 >= value:
+            start = path.final
+
+            def eigenvalue_at(v):
+                return eigenvalue(v, solve(v, start).x)
+
+            critical = locate_crossing(eigenvalue_at, v_prev, v0, path.eigenvalues[-1], value)
+            raise CriticalSpeed(critical, path)
+        path.append(v0, result.x, result.iterations, value)
+        if progress is not None:
+            progress(f"v0 = {v0:.6g} m/s: {result.iterations} Newton iterations")
+        v_prev = v0
+        k += 1
+    return path
