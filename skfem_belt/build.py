@@ -1,14 +1,45 @@
 """Turn a checked scene into the objects of the Python API: path, mesh, section and model."""
+from pathlib import Path
+
 import numpy as np
 
 from . import path as paths
+from .beltpath import belt_around, graded_nodes, read_mesh
+from .contact import RollContact
 from .functions import PiecewiseLinear
-from .loads import NodalLoad
+from .loads import GaugeSpring, NodalLoad
 from .mesh import BeltMesh
 from .model import BeltModel, Support
+from .pulleys import Pulley, Pulleys
 from .schema import SceneError
 from .section import Section
 from .transport import Transport
+
+
+def _function(value):
+    return PiecewiseLinear(value["times"], value["values"])
+
+
+def build_pulleys(data):
+    out = []
+    for p in data["pulley"]:
+        out.append(Pulley(p["name"], p["center"], p["radius"],
+                          omega=_function(p["omega"]) if "omega" in p else None,
+                          inertia=p.get("inertia", 0.0), damping=p["damping"],
+                          load_torque=_function(p["load_torque"]) if "load_torque" in p else None,
+                          shift=p["shift"], shift_times=tuple(p["shift_times"])))
+    return out
+
+
+def _belt_path(data, pulleys, final=False):
+    """BeltPath of a [path] kind = "pulleys" (with the shifted centres if ``final``)."""
+    by_name = {p.name: p for p in pulleys}
+    chosen = [by_name[n] for n in data["path"].get("pulleys", list(by_name))]
+    centers = [p.final_center() if final else p.center for p in chosen]
+    try:
+        return belt_around(centers, [p.radius for p in chosen], 0.5 * data["belt"]["thickness"])
+    except ValueError as err:
+        raise SceneError(f"path (pulleys): {err}") from None
 
 
 def build_section(belt):
@@ -21,8 +52,10 @@ def build_section(belt):
                    **damping)
 
 
-def build_path(p):
+def build_path(p, data=None):
     kind = p["kind"]
+    if kind == "pulleys":
+        return _belt_path(data, build_pulleys(data)).path
     try:
         if kind == "line":
             return paths.line(p["start"], p["end"])
@@ -56,9 +89,25 @@ def _chain(p):
     return paths.Chain(segments)
 
 
-def build_mesh(m, path):
+def build_mesh(m, path, regions=(), directory=None):
     closed = path.closed
     order = 2 * m["gauss_points"] - 1
+    if "file" in m:
+        file = Path(m["file"])
+        if not file.is_absolute() and directory is not None:
+            file = Path(directory) / file
+        try:
+            mesh = read_mesh(file, intorder=order)
+        except (OSError, ValueError, KeyError) as err:
+            raise SceneError(f"mesh.file = \"{m['file']}\": {err}") from None
+        if mesh.closed != closed or abs(mesh.length - path.length) > 1e-9 * path.length:
+            raise SceneError(f"mesh.file = \"{m['file']}\": the mesh ({'closed' if mesh.closed else 'open'}, "
+                             f"{mesh.length:.9g} m) does not fit the path ({path.length:.9g} m)")
+        return mesh
+    if "contact_size" in m:
+        nodes = graded_nodes(path.length, regions, m["contact_size"], m["span_size"],
+                             m.get("grading"), m["contact_margin"])
+        return BeltMesh(nodes, closed=True, length=path.length, intorder=order)
     if "elements" in m:
         return BeltMesh.uniform(path.length, m["elements"], closed=closed, intorder=order)
     if "element_size" in m:
@@ -103,9 +152,16 @@ def _few(x):
 def build_model(scene, **options):
     """A ``BeltModel`` for a scene (``options`` go to the model, e.g. assembly="forms")."""
     data = scene.data if hasattr(scene, "data") else scene
+    directory = scene.source.parent if getattr(scene, "source", None) else None
     section = build_section(data["belt"])
-    path = build_path(data["path"])
-    mesh = build_mesh(data["mesh"], path)
+    pulleys = build_pulleys(data)
+    regions = ()
+    if data["path"]["kind"] == "pulleys":
+        belt = _belt_path(data, pulleys)
+        path, regions = belt.path, belt.regions
+    else:
+        path = build_path(data["path"])
+    mesh = build_mesh(data["mesh"], path, regions, directory)
     supports = [Support(node_of(f"support[{i}].at", s["at"], mesh), tuple(s["fix"]),
                         tuple(s["displacement"]))
                 for i, s in enumerate(data["support"])]
@@ -118,15 +174,54 @@ def build_model(scene, **options):
                        l["follower"])
              for i, l in enumerate(data["load"])]
     gravity = data["gravity"]["g"] if "gravity" in data else None
-    K0 = _reference_curvature(path) if data["path"]["stress_free"] == "path" else 0.0
+    stress_free = data["path"]["stress_free"]
+    K0 = _reference_curvature(path) if stress_free != "straight" else 0.0
+    release = data["path"]["release_times"] if stress_free == "released" else None
     transport, form = None, "eq30"
     if "transport" in data:
-        speed = data["transport"]["v0"]
-        transport = Transport(PiecewiseLinear(speed["times"], speed["values"]))
+        transport = Transport(_transport_speed(data, pulleys))
         form = data["transport"]["form"]
-    return BeltModel(mesh, section, mesh.nodal_values(path), K0=K0, supports=supports,
-                     loads=loads, gravity=gravity, transport=transport, transport_form=form,
-                     path=path, **options)
+    terms = []
+    if pulleys:
+        drive = Pulleys(pulleys)
+        terms.append(drive)
+        if "contact" in data:
+            c = data["contact"]
+            if not (section.width > 0 and section.thickness > 0):
+                raise SceneError("[contact] needs belt.width and belt.thickness")
+            terms.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"]))
+            if mesh.closed and not supports:
+                terms.append(GaugeSpring(_gauge_node(mesh, regions), 1e-6 * section.EA / mesh.length))
+    model = BeltModel(mesh, section, mesh.nodal_values(path), K0=K0, supports=supports,
+                      loads=loads, gravity=gravity, transport=transport, transport_form=form,
+                      terms=terms, path=path, K0_release=release, **options)
+    model.regions = regions
+    return model
+
+
+def _transport_speed(data, pulleys):
+    transport = data["transport"]
+    if "v0" in transport:
+        return _function(transport["v0"])
+    name = transport["follow"]
+    by_name = {p.name: p for p in pulleys}
+    if name not in by_name or not by_name[name].driven:
+        raise SceneError(f"transport.follow = \"{name}\": must name a driven [[pulley]]")
+    if data["path"]["kind"] != "pulleys":
+        raise SceneError('transport.follow needs path kind = "pulleys"')
+    stretch = _belt_path(data, pulleys, final=True).length / _belt_path(data, pulleys).length
+    radius = by_name[name].radius + 0.5 * data["belt"]["thickness"]
+    omega = by_name[name].omega
+    return PiecewiseLinear(omega.times, tuple(radius * w / stretch for w in omega.values))
+
+
+def _gauge_node(mesh, regions):
+    """The node nearest the middle of the first free span (or node 0)."""
+    spans = [r for r in regions if r.kind == "span"]
+    if not spans:
+        return 0
+    middle = 0.5 * (spans[0].start + spans[0].end)
+    return int(np.argmin(np.abs(mesh.x - middle)))
 
 
 def _reference_curvature(path):

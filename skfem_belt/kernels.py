@@ -83,15 +83,16 @@ class ElasticKernel:
         self.EA, self.EI = section.EA, section.EI
         self.K0 = K0                                      # scalar or (nel, nq)
 
-    def density(self, q):
-        return elastica_density(self.tables.strain(q), self.EA, self.EI, self.K0)
+    def energy(self, q, K0=None):
+        g = self.tables.strain(q)
+        eps = np.sqrt(g[0] ** 2 + g[1] ** 2) - 1.0
+        K = (g[0] * g[3] - g[1] * g[2]) / (g[0] ** 2 + g[1] ** 2) - (self.K0 if K0 is None else K0)
+        return 0.5 * self.tables.integrate(self.EA * eps**2 + self.EI * K**2)
 
-    def energy(self, q):
-        return self.tables.integrate(self.density(q)[0])
-
-    def force_and_tangent(self, q, tangent=True):
+    def force_and_tangent(self, q, tangent=True, K0=None):
         """Element force vectors (nel, 8) and tangent matrices (nel, 8, 8) or None."""
-        _, dw, ddw = self.density(q)
+        K0 = self.K0 if K0 is None else K0
+        _, dw, ddw = elastica_density(self.tables.strain(q), self.EA, self.EI, K0)
         fe = self.tables.integrate_vector(dw)
         return fe, (self.tables.integrate_matrix(ddw) if tangent else None)
 

@@ -45,3 +45,51 @@ class NodalLoad:
         else:
             f[:2] += force
         return f, df
+
+
+class GaugeSpring:
+    """A very soft spring along the reference tangent at one node, for steady solves only.
+
+    A free belt loop around frictionless (or, in a steady state, creeping) pulleys can slide
+    along its own path at no cost: the steady equations are singular in that direction (and
+    for the transport element the same motion is the configuration drifting through the mesh).
+    This spring fixes that gauge; it is ``steady_only`` (the model skips it in dynamic
+    evaluations) and so weak that its force, reported by ``force``, is negligible.
+    """
+
+    n_dofs = 0
+    steady_only = True
+
+    def __init__(self, node, stiffness):
+        self.node, self.stiffness = int(node), float(stiffness)
+        self.first_dof = None
+
+    def blocks(self, model):
+        return []
+
+    def setup(self, model):
+        mesh = model.mesh
+        self.dofs = np.array([mesh.dof("rx", self.node), mesh.dof("ry", self.node)])
+        slope = model.reference[[mesh.dof("drx", self.node), mesh.dof("dry", self.node)]]
+        self.direction = slope / np.linalg.norm(slope)
+        self.anchor = model.reference[self.dofs]
+        self._positions = model.pattern.positions(self.dofs[:, None], self.dofs[None, :])
+        self._matrix = self.stiffness * np.outer(self.direction, self.direction)
+
+    def initial_dofs(self):
+        return np.zeros(0)
+
+    def breakpoints(self):
+        return set()
+
+    def energies(self, model, q_full, v_full, t):
+        return {}
+
+    def force(self, q_full):
+        """Spring force along the tangent [N]."""
+        return float(self.stiffness * self.direction @ (q_full[self.dofs] - self.anchor))
+
+    def add(self, model, s, acc):
+        acc.residual[self.dofs] += self._matrix @ (s.q[self.dofs] - self.anchor)
+        if acc.jacobian:
+            acc.add_extra("K", self._positions, self._matrix)

@@ -72,9 +72,11 @@ class BeltMesh:
 
     def node_at(self, x, tol=1e-9):
         """Index of the node at reference arc length ``x``."""
-        dist = np.abs(self.x - x)
         if self.closed:
-            dist = np.minimum(dist, self.length - dist)
+            half = 0.5 * self.length
+            dist = np.abs(np.mod(x - self.x + half, self.length) - half)
+        else:
+            dist = np.abs(self.x - x)
         node = int(np.argmin(dist))
         if dist[node] > tol * max(self.length, 1.0):
             raise ValueError(f"no mesh node at x = {x} m")

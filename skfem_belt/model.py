@@ -27,7 +27,9 @@ class Support:
     """Fixed DOFs at ``node``: a subset of rx, ry, drx, dry.
 
     Fixed positions move by ``displacement`` [m] from the reference (scaled by the load factor in
-    statics); fixed slopes keep their reference value.
+    statics); fixed slopes keep their reference value.  Fixing both slope components fixes the
+    slope vector r' itself, its length (the stretch |r'| = 1) included: for a clamp that fixes
+    only the direction of a belt along x, fix ["rx", "ry", "dry"].
     """
 
     node: int
@@ -69,7 +71,13 @@ class Accumulator:
 
 @dataclass
 class State:
-    """Full DOF vectors and the parameters they are evaluated at."""
+    """Full DOF vectors and the parameters they are evaluated at.
+
+    ``t`` is None for a *steady* evaluation (statics, stationary states, their linearisation):
+    every prescribed function of time takes its final value and has zero rate; prescribed
+    displacements are scaled by ``load`` and prescribed speeds (driven pulleys, and v0 unless
+    given explicitly) by ``speed``.
+    """
 
     q: np.ndarray
     v: np.ndarray
@@ -78,6 +86,8 @@ class State:
     load: float
     v0: float
     dv0: float
+    speed: float = 1.0
+    active: np.ndarray = None      # frozen branches of switching terms (see ``branches``)
 
 
 class BeltModel:
@@ -96,10 +106,13 @@ class BeltModel:
     assembly : "fast" (vectorised kernels) or "forms" (scikit-fem forms each iteration)
     transport_form : "eq30" or "eq29" (the matrices of eq 29 with its surface terms)
     path : the reference path, kept for output (optional)
+    K0_release : (t0, t1): K0 is released linearly to zero between these times [s] (a smooth
+        start from a stress-free wrapped configuration); steady evaluations use K0 = 0 then
     """
 
     def __init__(self, mesh, section, reference, *, K0=0.0, supports=(), loads=(), gravity=None,
-                 transport=None, terms=(), assembly="fast", transport_form="eq30", path=None):
+                 transport=None, terms=(), assembly="fast", transport_form="eq30", path=None,
+                 K0_release=None):
         if assembly not in ("fast", "forms"):
             raise ValueError(f"assembly must be 'fast' or 'forms', got {assembly!r}")
         if transport_form not in ("eq30", "eq29"):
@@ -125,6 +138,9 @@ class BeltModel:
         self.K0 = (np.asarray(K0(mesh.basis.global_coordinates()[0]), dtype=float)
                    if callable(K0) else float(K0))          # at the quadrature points
         self.elastic = ElasticKernel(self.tables, section, self.K0)
+        self.K0_release = None if K0_release is None else tuple(float(v) for v in K0_release)
+        if self.K0_release is not None and not self.K0_release[1] > self.K0_release[0] >= 0.0:
+            raise ValueError(f"K0_release needs 0 <= t0 < t1, got {K0_release}")
         self.damping = DampingKernel(self.tables, section) if section.has_damping else None
 
         # DOF layout: belt DOFs, then the DOFs of each term
@@ -151,6 +167,14 @@ class BeltModel:
         scale[mesh.nodal_dofs[:2].ravel()] = mesh.length
         self.dof_scale = scale[self.free]
         self.force_scale = 1e-6 * section.EA
+        # DOFs whose residual depends on their rate only (pulley angles): in static and
+        # stationary solves the unknown in their place is the rate
+        cyclic = np.zeros(self.n_full, dtype=bool)
+        for term in self.terms:
+            if getattr(term, "cyclic", False):
+                cyclic[term.first_dof:term.first_dof + term.n_dofs] = True
+        self.cyclic = np.flatnonzero(cyclic[self.free])
+        self._cyclic_columns = np.isin(self.pattern.indices, self.cyclic)
 
     # ---- set-up -------------------------------------------------------------------------------
 
@@ -246,13 +270,25 @@ class BeltModel:
         """Free DOFs of the reference configuration."""
         return self.reference_full[self.free].copy()
 
-    def speed(self, t, v0=None):
-        """Transport speed and its rate at time t (``v0`` overrides with a constant speed)."""
+    def speed(self, t, v0=None, speed=1.0):
+        """Transport speed and its rate at time t (None: steady, the final speed times
+        ``speed``); ``v0`` overrides with a constant speed."""
         if v0 is not None:
             return float(v0), 0.0
         if self.transport is None:
             return 0.0, 0.0
+        if t is None:
+            return speed * self.transport.function.final, 0.0
         return self.transport.speed(t), self.transport.acceleration(t)
+
+    def curvature_factor(self, t):
+        """How much of the reference curvature K0 is in force at time t."""
+        if self.K0_release is None:
+            return 1.0
+        if t is None:
+            return 0.0
+        t0, t1 = self.K0_release
+        return float(np.clip((t1 - t) / (t1 - t0), 0.0, 1.0))
 
     def breakpoints(self):
         """Times where prescribed functions have kinks; time steps land on them."""
@@ -263,23 +299,51 @@ class BeltModel:
 
     # ---- the residual and its Jacobian --------------------------------------------------------
 
-    def evaluate(self, q, v=None, a=None, t=0.0, *, load=1.0, v0=None, coefficients=(1.0, 0.0, 0.0),
-                 jacobian=True, separate=False):
+    def _state(self, q, v, a, t, load, v0, speed, active=None):
+        zeros = np.zeros(self.n)
+        transport_speed, acceleration = self.speed(t, v0, speed)
+        return State(q=self.expand(q, load),
+                     v=self.expand_rate(zeros if v is None else v),
+                     a=self.expand_rate(zeros if a is None else a),
+                     t=t, load=load, v0=transport_speed, dv0=acceleration, speed=speed,
+                     active=active)
+
+    def branches(self, q, v=None, a=None, t=None, *, load=1.0, v0=None, speed=1.0,
+                 previous=None):
+        """Which branch of their piecewise-smooth laws the switching points of the terms are on
+        (contact off / stick / slip), as one integer array; None if no term switches.
+        ``previous`` (an earlier result) lets a term make switches depend on the old branch."""
+        state = self._state(q, v, a, t, load, v0, speed)
+        old = self._split_branches(previous) if previous is not None else {}
+        parts = [term.branches(self, state, old.get(id(term)))
+                 for term in self.terms if hasattr(term, "branches")]
+        return np.concatenate(parts) if parts else None
+
+    def _split_branches(self, active):
+        out, start = {}, 0
+        for term in self.terms:
+            if hasattr(term, "branches"):
+                out[id(term)] = active[start:start + term.n_branches]
+                start += term.n_branches
+        return out
+
+    def evaluate(self, q, v=None, a=None, t=None, *, load=1.0, v0=None, speed=1.0,
+                 coefficients=(1.0, 0.0, 0.0), jacobian=True, separate=False, active=None):
         """Residual on the free DOFs and its Jacobian.
 
         With ``separate=False`` the Jacobian is the CSR matrix cK dR/dq + cC dR/dq_t + cM dR/dq_tt
         for ``coefficients`` = (cK, cC, cM); with ``separate=True`` a dict of the three matrices.
+        ``t=None`` is a steady evaluation (see ``State``); ``active`` freezes the branches of
+        switching terms (an array from ``branches``).
         """
-        zeros = np.zeros(self.n)
-        speed, acceleration = self.speed(t, v0)
-        state = State(q=self.expand(q, load),
-                      v=self.expand_rate(zeros if v is None else v),
-                      a=self.expand_rate(zeros if a is None else a),
-                      t=t, load=load, v0=speed, dv0=acceleration)
+        state = self._state(q, v, a, t, load, v0, speed)
+        frozen = self._split_branches(active) if active is not None else {}
         acc = Accumulator(residual=np.zeros(self.n_full), jacobian=jacobian)
         self._add_belt(state, acc)
         for term in self.terms:
-            term.add(self, state, acc)
+            if t is None or not getattr(term, "steady_only", False):
+                state.active = frozen.get(id(term))
+                term.add(self, state, acc)
         R = acc.residual[self.free]
         if not jacobian:
             return R, None
@@ -289,8 +353,44 @@ class BeltModel:
         data = self._combined_data(acc, cK, cC, cM)
         return R, self.pattern.matrix(data)
 
-    def residual(self, q, v=None, a=None, t=0.0, **kwargs):
+    def residual(self, q, v=None, a=None, t=None, **kwargs):
         return self.evaluate(q, v, a, t, jacobian=False, **kwargs)[0]
+
+    def split_stationary(self, z):
+        """(q, v) free vectors of a stationary unknown z: cyclic DOFs hold their rate."""
+        q, v = np.array(z, dtype=float), np.zeros(self.n)
+        v[self.cyclic] = q[self.cyclic]
+        q[self.cyclic] = 0.0
+        return q, v
+
+    def stationary(self, z, *, load=1.0, v0=None, speed=1.0, jacobian=True, active=None):
+        """Residual and Jacobian of the steady equations (eq 31 and the pulleys' torque balance).
+
+        Velocities are zero except the cyclic DOFs (pulley rotations), whose entries of z are
+        angular velocities; the Jacobian column of such a DOF is its velocity derivative.
+        """
+        q, v = self.split_stationary(z)
+        kwargs = dict(load=load, v0=v0, speed=speed, active=active)
+        if not jacobian:
+            return self.evaluate(q, v, None, None, jacobian=False, **kwargs)
+        if self.cyclic.size == 0:
+            return self.evaluate(q, v, None, None, **kwargs)
+        R, mats = self.evaluate(q, v, None, None, separate=True, **kwargs)
+        data = np.where(self._cyclic_columns, mats["C"].data, mats["K"].data)
+        return R, self.pattern.matrix(data)
+
+    def stationary_branches(self, z, *, load=1.0, v0=None, speed=1.0, previous=None):
+        q, v = self.split_stationary(z)
+        return self.branches(q, v, None, None, load=load, v0=v0, speed=speed, previous=previous)
+
+    def stationary_solver(self, **kwargs):
+        """(equations(z, jacobian, active), branches(z)) of the steady problem, for ``newton``."""
+        def equations(z, jacobian, active=None):
+            return self.stationary(z, jacobian=jacobian, active=active, **kwargs)
+
+        def branches(z, previous=None):
+            return self.stationary_branches(z, previous=previous, **kwargs)
+        return equations, branches
 
     def _data(self, acc, kind):
         elements = getattr(acc, "element_" + kind)
@@ -323,7 +423,7 @@ class BeltModel:
             R += 2.0 * s.v0 * (self.gyroscopic_matrix @ s.v)
             R += s.v0**2 * (self.transport_matrix @ s.q) + s.dv0 * (self.gyroscopic_matrix @ s.q)
         # elastic forces, eq 39
-        fe, Ke = self._elastic(q, acc.jacobian)
+        fe, Ke = self._elastic(q, acc.jacobian, self.curvature_factor(s.t))
         R[:self.n_belt] += self.tables.gather(fe, self.n_belt)
         if self.damping is not None:
             fd, Kd, Cd = self._damping(q, s.v[:self.n_belt], s.v0, acc.jacobian)
@@ -354,11 +454,12 @@ class BeltModel:
                 acc.add_extra("C", everywhere, 2.0 * s.v0 * surface_G)
                 acc.add_extra("K", everywhere, s.v0**2 * surface_T + s.dv0 * surface_G)
 
-    def _elastic(self, q, jacobian):
+    def _elastic(self, q, jacobian, factor=1.0):
+        K0 = self.K0 if factor == 1.0 else factor * self.K0
         if self.assembly == "fast":
-            return self.elastic.force_and_tangent(q, jacobian)
+            return self.elastic.force_and_tangent(q, jacobian, K0)
         w = dict(r=self.mesh.basis.interpolate(q), EA=self.section.EA, EI=self.section.EI,
-                 K0=self.K0)
+                 K0=K0)
         fe = forms.elastic_force.elemental(self.mesh.basis, **w).tolocal()
         Ke = (forms.elastic_tangent.elemental(self.mesh.basis, **w).tolocal().transpose(0, 2, 1)
               if jacobian else None)
@@ -379,19 +480,44 @@ class BeltModel:
 
     # ---- what the state means -----------------------------------------------------------------
 
-    def energies(self, q_full, v_full, t=0.0, v0=None):
+    def energies(self, q_full, v_full, t=None, v0=None):
         """Kinetic (eq 19, material velocity), strain (eq 38) and gravity energy [J]."""
         v0, _ = self.speed(t, v0)
         qb, vb = q_full[:self.n_belt], v_full[:self.n_belt]
         velocity = material_velocity(self.tables, vb, qb, v0)
         kinetic = 0.5 * self.section.rhoA * self.tables.integrate(velocity[0]**2 + velocity[1]**2)
-        out = {"kinetic": kinetic, "strain": self.elastic.energy(qb),
+        factor = self.curvature_factor(t)
+        out = {"kinetic": kinetic,
+               "strain": self.elastic.energy(qb, self.K0 if factor == 1.0 else factor * self.K0),
                "gravity": -float(self.gravity_vector[:self.n_belt] @ qb)}
         for term in self.terms:
             out.update(term.energies(self, q_full, v_full, t))
         return out
 
-    def fields(self, q_full, x, v_full=None, t=0.0, v0=None):
+    def angular_momentum(self, q_full, v_full, t=None):
+        """Angular momentum of the belt about the origin, int rhoA r x (r_t + v0 r') [kg m^2/s]."""
+        v0, _ = self.speed(t)
+        qb, vb = q_full[:self.n_belt], v_full[:self.n_belt]
+        r = self.tables.values(qb)
+        velocity = material_velocity(self.tables, vb, qb, v0)
+        return self.section.rhoA * self.tables.integrate(r[0] * velocity[1] - r[1] * velocity[0])
+
+    def term_fields(self, q_full, x, t=None):
+        """Fields that terms define along the belt (contact_pressure [Pa] with roll contact)."""
+        out = {}
+        for term in self.terms:
+            if hasattr(term, "fields"):
+                out.update(term.fields(self, q_full, x, t))
+        return out
+
+    def term_history(self, q_full, v_full, t):
+        out = {}
+        for term in self.terms:
+            if hasattr(term, "history"):
+                out.update(term.history(self, q_full, v_full, t))
+        return out
+
+    def fields(self, q_full, x, v_full=None, t=None, v0=None):
         """Centreline quantities at reference arc lengths x (arrays of len(x)).
 
         rx, ry [m]; axial_force N = EA eps [N]; bending_moment M = EI (K - K0) [N m];
@@ -401,7 +527,7 @@ class BeltModel:
         r, d1, d2 = self.mesh.evaluate(qb, x)
         eps = np.hypot(d1[0], d1[1]) - 1.0
         K = (d1[0] * d2[1] - d1[1] * d2[0]) / (d1[0]**2 + d1[1]**2)
-        K0 = self._K0(x) if callable(self._K0) else self._K0
+        K0 = (self._K0(x) if callable(self._K0) else self._K0) * self.curvature_factor(t)
         out = {"x": np.asarray(x, dtype=float), "rx": r[0], "ry": r[1], "drx": d1[0], "dry": d1[1],
                "axial_force": self.section.EA * eps, "bending_moment": self.section.EI * (K - K0),
                "curvature": K, "strain": eps}

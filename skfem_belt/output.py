@@ -57,7 +57,7 @@ class CsvAppender:
         self.file.close()
 
 
-def belt_polyline(model, q_full, v_full=None, t=0.0, points_per_element=16, v0=None):
+def belt_polyline(model, q_full, v_full=None, t=None, points_per_element=16, v0=None):
     """meshio mesh of the deformed centreline, sampled finely enough to show the cubic shape."""
     mesh = model.mesh
     x = mesh.sample(points_per_element)
@@ -77,6 +77,40 @@ def belt_polyline(model, q_full, v_full=None, t=0.0, points_per_element=16, v0=N
         "speed": f["speed"],
     }
     return meshio.Mesh(points, [("line", cells)], point_data=point_data)
+
+
+def scene_mesh(model, q_full, v_full=None, t=None, points_per_element=16, v0=None):
+    """The belt and, if the model has pulleys, each pulley as a circle with a spoke that shows
+    its rotation; point data ``part`` is 0 on the belt and k + 1 on pulley k."""
+    belt = belt_polyline(model, q_full, v_full, t, points_per_element, v0)
+    drive = next((term for term in model.terms if hasattr(term, "pulleys")
+                  and hasattr(term, "state")), None)
+    if drive is None:
+        return belt
+    v_full = np.zeros_like(q_full) if v_full is None else v_full
+    state = drive.state(q_full, v_full, t)
+    points, cells = [belt.points], [belt.cells[0].data]
+    part = [np.zeros(len(belt.points))]
+    offset = len(belt.points)
+    phi = np.linspace(0.0, 2.0 * np.pi, 65)[:-1]
+    for k, radius in enumerate(state.radius):
+        c = state.center[k]
+        circle = c + radius * np.column_stack((np.cos(phi), np.sin(phi)))
+        spoke_end = c + radius * np.array([np.cos(state.angle[k]), np.sin(state.angle[k])])
+        ring = np.vstack((circle, c, spoke_end))
+        n = len(phi)
+        segs = np.column_stack((np.arange(n), (np.arange(n) + 1) % n))
+        segs = np.vstack((segs, [n, n + 1])) + offset
+        points.append(np.column_stack((ring, np.zeros(len(ring)))))
+        cells.append(segs)
+        part.append(np.full(len(ring), k + 1.0))
+        offset += len(ring)
+    extra = offset - len(belt.points)
+    point_data = {"part": np.concatenate(part)}
+    for name, values in belt.point_data.items():
+        pad = np.zeros((extra,) + values.shape[1:])
+        point_data[name] = np.concatenate((values, pad))
+    return meshio.Mesh(np.vstack(points), [("line", np.vstack(cells))], point_data=point_data)
 
 
 def write_vtu(path, mesh):

@@ -35,11 +35,17 @@ _SEGMENT = Table("path.segments", "one piece of a chain: {line = length} or {arc
 })
 
 PATH = Table("path", "reference (undeformed, unstressed-length) centreline", {
-    "kind": Key("string", "shape of the path", default="line",
-                choices=("line", "arc", "circle", "chain")),
+    "kind": Key("string", "shape of the path; 'pulleys': an open belt counter-clockwise around "
+                "the [[pulley]]s (centreline at radius r + thickness/2), x = 0 where it leaves "
+                "the first one", default="line",
+                choices=("line", "arc", "circle", "chain", "pulleys")),
     "stress_free": Key("string", "'straight': the stress-free belt is straight (reference "
-                       "curvature 0); 'path': the path itself is stress-free", default="straight",
-                       choices=("straight", "path")),
+                       "curvature 0); 'path': the path itself is stress-free; 'released': the "
+                       "path is stress-free at first and its curvature is released to straight "
+                       "over release_times", default="straight",
+                       choices=("straight", "path", "released")),
+    "release_times": Key("numbers", "[t0, t1] of the release (stress_free = \"released\")",
+                         unit="s", default=[0.0, 0.05], minimum=0.0),
 }, variants={
     "line": {"start": Key("vector2", "start point", unit="m", required=True),
              "end": Key("vector2", "end point", unit="m", required=True)},
@@ -55,21 +61,36 @@ PATH = Table("path", "reference (undeformed, unstressed-length) centreline", {
     "chain": {"start": Key("vector2", "start point", unit="m", required=True),
               "direction": Key("number", "angle of the start tangent", unit="rad", default=0.0),
               "segments": Key("tables", "pieces in order", required=True, item=_SEGMENT)},
+    "pulleys": {"pulleys": Key("strings", "pulley names in counter-clockwise order (default: "
+                               "all [[pulley]]s as listed)")},
 })
 
 MESH = Table("mesh", "nodes along the reference arc length (give one of elements, "
-             "element_size, nodes)", {
+             "element_size, nodes, file, or contact_size + span_size)", {
     "elements": Key("integer", "number of equal elements", minimum=1),
     "element_size": Key("number", "target element length (rounded to fit the path)", unit="m",
                         minimum=0.0, exclusive=True),
     "nodes": Key("numbers", "node arc lengths from 0 (graded meshes; for a closed path without "
                  "the end point)", unit="m", minimum=0.0),
+    "file": Key("string", "a mesh written by skfem-belt (meshio .vtu with point data x), "
+                "relative to the scene file"),
+    "contact_size": Key("number", "element size on the pulley wraps (path kind \"pulleys\"; "
+                        "with span_size)", unit="m", minimum=0.0, exclusive=True),
+    "span_size": Key("number", "element size in the free spans", unit="m", minimum=0.0,
+                     exclusive=True),
+    "grading": Key("number", "largest size ratio of neighbouring elements between wraps and "
+                   "spans (default: sizes jump at the region borders)", minimum=1.0,
+                   exclusive=True),
+    "contact_margin": Key("number", "extend the fine wrap regions by this much at both ends",
+                          unit="m", default=0.0, minimum=0.0),
     "gauss_points": Key("integer", "Gauss points per element", default=4, minimum=2, maximum=10),
 })
 
 SUPPORT = Table("support", "fixed DOFs at a node", {
     "at": Key("location", '"start", "end" or the arc length of a node', required=True, unit="m"),
-    "fix": Key("strings", "fixed nodal DOFs: position rx, ry and slope drx, dry", required=True,
+    "fix": Key("strings", "fixed nodal DOFs: position rx, ry and slope drx, dry (both slope "
+               "components also fix the stretch; a direction-only clamp along x fixes dry)",
+               required=True,
                choices=("rx", "ry", "drx", "dry")),
     "displacement": Key("vector2", "prescribed displacement of the fixed position", unit="m",
                         default=[0.0, 0.0]),
@@ -132,11 +153,42 @@ ANALYSIS = Table("analysis", "what to compute", _NEWTON, variants={
         "speed_steps": _SPEED_STEPS},
 })
 
-TRANSPORT = Table("transport", "axial transport speed of the material through the mesh", {
+TRANSPORT = Table("transport", "axial transport speed of the material through the mesh "
+                  "(give v0 or follow)", {
     "v0": Key("time_function", "speed v0 (a number, or {times = [...], values = [...]} for a "
-              "piecewise linear v0(t))", unit="m/s", required=True),
+              "piecewise linear v0(t))", unit="m/s"),
+    "follow": Key("string", "name of a driven pulley: v0(t) = (r + H/2) omega(t) / stretch, "
+                  "stretch = belt length around the shifted pulleys / reference length"),
     "form": Key("string", "transport terms as eq 30 or as eq 29 with its surface terms",
                 default="eq30", choices=("eq30", "eq29")),
+})
+
+PULLEY = Table("pulley", "a rigid pulley: driven (omega given) or free (inertia given)", {
+    "name": Key("string", "name (history columns <name>.angle, <name>.omega, <name>.torque)",
+                required=True),
+    "center": Key("vector2", "centre", unit="m", required=True),
+    "radius": Key("number", "radius", unit="m", required=True, minimum=0.0, exclusive=True),
+    "omega": Key("time_function", "prescribed angular velocity, counter-clockwise (driven "
+                 "pulley)", unit="rad/s"),
+    "inertia": Key("number", "moment of inertia (free pulley)", unit="kg m^2", minimum=0.0,
+                   exclusive=True),
+    "damping": Key("number", "viscous bearing torque per angular velocity (free pulley)",
+                   unit="N m s", default=0.0, minimum=0.0),
+    "load_torque": Key("time_function", "load torque opposing the rotation (free pulley)",
+                       unit="N m", minimum=0.0),
+    "shift": Key("vector2", "centre displacement, applied linearly over shift_times", unit="m",
+                 default=[0.0, 0.0]),
+    "shift_times": Key("numbers", "[t0, t1] of the shift", unit="s", default=[0.0, 0.0],
+                       minimum=0.0),
+})
+
+CONTACT = Table("contact", "penalty roll contact with regularised Coulomb friction (paper "
+                "section 5)", {
+    "c_c": Key("number", "contact stiffness (pressure per penetration)", unit="N/m^3",
+               required=True, minimum=0.0, exclusive=True),
+    "c_cT": Key("number", "tangential creep factor (stress per slip speed)", unit="kg/(m^2 s)",
+                required=True, minimum=0.0),
+    "mu": Key("number", "friction coefficient", required=True, minimum=0.0),
 })
 
 PROBE = Table("probe", "a named point whose values go into history.csv as <name>.<quantity>", {
@@ -156,9 +208,9 @@ OUTPUT = Table("output", "where and how finely results are written", {
 })
 
 TABLES = {"belt": BELT, "path": PATH, "mesh": MESH, "support": SUPPORT, "load": LOAD,
-          "gravity": GRAVITY, "transport": TRANSPORT, "analysis": ANALYSIS, "probe": PROBE,
-          "output": OUTPUT}
-ARRAYS = ("support", "load", "probe")        # [[support]], [[load]], [[probe]]: arrays of tables
+          "gravity": GRAVITY, "pulley": PULLEY, "contact": CONTACT, "transport": TRANSPORT,
+          "analysis": ANALYSIS, "probe": PROBE, "output": OUTPUT}
+ARRAYS = ("support", "load", "pulley", "probe")   # [[support]] etc.: arrays of tables
 REQUIRED = ("belt", "path", "mesh")
 
 
@@ -222,10 +274,48 @@ def check(data):
     _check_mesh(out["mesh"])
     _check_chain(out["path"])
     _check_analysis(out["analysis"])
-    names = [p["name"] for p in out["probe"]]
-    if len(set(names)) != len(names):
-        raise SceneError(f"probe names must be distinct, got {names}")
+    _check_pulleys(out)
+    for table in ("probe", "pulley"):
+        names = [p["name"] for p in out[table]]
+        if len(set(names)) != len(names):
+            raise SceneError(f"{table} names must be distinct, got {names}")
+    if "transport" in out and ("v0" in out["transport"]) == ("follow" in out["transport"]):
+        raise SceneError("transport: give exactly one of v0 and follow")
     return out
+
+
+def _check_pulleys(scene):
+    for i, p in enumerate(scene["pulley"]):
+        where = f"pulley[{i}] ({p['name']})"
+        if ("omega" in p) == ("inertia" in p):
+            raise SceneError(f"{where}: give omega (a driven pulley) or inertia (a free one)")
+        if "omega" in p and ("load_torque" in p or p["damping"] > 0):
+            raise SceneError(f"{where}: a driven pulley takes no load_torque or damping")
+        t = p["shift_times"]
+        if len(t) != 2 or t[1] < t[0]:
+            raise SceneError(f"{where}.shift_times = {t}: must be [t0, t1] with t0 <= t1")
+    path = scene["path"]
+    if path["kind"] == "pulleys":
+        names = [p["name"] for p in scene["pulley"]]
+        chosen = path.get("pulleys", names)
+        unknown = [n for n in chosen if n not in names]
+        if unknown:
+            raise SceneError(f"path.pulleys = {chosen}: no [[pulley]] named \"{unknown[0]}\"")
+        if len(chosen) < 2:
+            raise SceneError(f"path.pulleys = {chosen}: a belt needs at least two pulleys")
+        if "thickness" not in scene["belt"]:
+            raise SceneError("belt.thickness is missing: a belt around pulleys needs it")
+    if path["stress_free"] == "released":
+        t = path["release_times"]
+        if len(t) != 2 or not t[1] > t[0]:
+            raise SceneError(f"path.release_times = {t}: must be [t0, t1] with t0 < t1")
+    mesh = scene["mesh"]
+    if ("contact_size" in mesh) != ("span_size" in mesh):
+        raise SceneError("mesh: contact_size and span_size go together")
+    if "contact_size" in mesh and path["kind"] != "pulleys":
+        raise SceneError('mesh.contact_size: adaptive meshes need path kind = "pulleys"')
+    if "contact" in scene and not scene["pulley"]:
+        raise SceneError("[contact] without any [[pulley]]")
 
 
 def _check_analysis(analysis):
@@ -250,10 +340,10 @@ def _check_belt(belt):
 
 
 def _check_mesh(mesh):
-    given = [k for k in ("elements", "element_size", "nodes") if k in mesh]
+    given = [k for k in ("elements", "element_size", "nodes", "file", "contact_size") if k in mesh]
     if len(given) != 1:
-        raise SceneError(f"mesh: give exactly one of elements, element_size, nodes (got "
-                         f"{', '.join(given) or 'none'})")
+        raise SceneError("mesh: give exactly one of elements, element_size, nodes, file, "
+                         f"contact_size + span_size (got {', '.join(given) or 'none'})")
 
 
 def _check_chain(path):

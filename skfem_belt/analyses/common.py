@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from ..mesh import DOF_NAMES
-from ..output import belt_polyline, write_csv, write_json, write_vtu
+from ..output import scene_mesh, write_csv, write_json, write_vtu
 from ..solvers.newton import NewtonSettings
 
 PROFILE_COLUMNS = ("x", "rx", "ry", "axial_force", "bending_moment", "curvature")
@@ -63,24 +63,26 @@ def nodal_table(model, q_full):
     return table
 
 
-def write_state(out, scene, model, q_full, v_full=None, t=0.0, v0=None, extra_columns=()):
+def write_state(out, scene, model, q_full, v_full=None, t=None, v0=None, extra_columns=()):
     """nodes.csv, profile.csv, belt.vtu and state.npz of one state; returns (nodes, profile)."""
     settings = scene["output"]
     nodes = nodal_table(model, q_full)
     write_csv(out / "nodes.csv", nodes)
-    fields = model.fields(q_full, model.mesh.sample(settings["points_per_element"]), v_full, t, v0)
+    x = model.mesh.sample(settings["points_per_element"])
+    fields = model.fields(q_full, x, v_full, t, v0)
     profile = {name: fields[name] for name in PROFILE_COLUMNS + tuple(extra_columns)}
+    profile.update(model.term_fields(q_full, x, t))
     write_csv(out / "profile.csv", profile)
-    write_vtu(out / "belt.vtu", belt_polyline(model, q_full, v_full, t,
-                                              settings["vtu_points_per_element"], v0))
+    write_vtu(out / "belt.vtu", scene_mesh(model, q_full, v_full, t,
+                                           settings["vtu_points_per_element"], v0))
     save_state(out / "state.npz", q_full, v_full, t)
     return nodes, profile
 
 
-def save_state(path, q_full, v_full=None, t=0.0):
-    """A state to start a later run from ([analysis] initial = "file")."""
+def save_state(path, q_full, v_full=None, t=None):
+    """A state to start a later run from ([analysis] initial = "file"); t is NaN if steady."""
     v_full = np.zeros_like(q_full) if v_full is None else v_full
-    np.savez(path, q=q_full, v=v_full, t=t)
+    np.savez(path, q=q_full, v=v_full, t=np.nan if t is None else t)
 
 
 def load_state(path, model):

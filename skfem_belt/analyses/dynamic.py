@@ -2,7 +2,7 @@
 import numpy as np
 
 from ..build import node_of
-from ..output import CsvAppender, PvdSeries, belt_polyline, write_vtu
+from ..output import CsvAppender, PvdSeries, scene_mesh, write_vtu
 from ..schema import SceneError
 from ..solvers.dynamics import StepControl, integrate
 from ..solvers.newton import SolverError
@@ -45,10 +45,11 @@ def initial_state(scene, model, progress=None):
             raise SolverError(f"initial static state: {err}", last=None) from None
         return path.final, zero, {"initial_newton_iterations": path.newton_iterations}
     v0 = model.speed(0.0)[0]
-    q, info, failure = stationary_state(scene, model, v0, progress)
+    z, info, failure = stationary_state(scene, model, v0, progress)
     if failure:
         raise SolverError(f"initial stationary state: {failure}", last=None)
-    return q, zero, {"initial_newton_iterations": info["newton_iterations"]}
+    q, v = model.split_stationary(z)
+    return q, v, {"initial_newton_iterations": info["newton_iterations"]}
 
 
 class Recorder:
@@ -84,6 +85,8 @@ class Recorder:
         energies = self.model.energies(q_full, v_full, t)
         row = {"t": t, "dt": h, "newton_iterations": iterations}
         row.update({f"{k}_energy": v for k, v in energies.items()})
+        row["belt_angular_momentum"] = self.model.angular_momentum(q_full, v_full, t)
+        row.update(self.model.term_history(q_full, v_full, t))
         for name, x, quantities in self.probes:
             f = self.model.fields(q_full, np.array([x]), v_full, t)
             row.update({f"{name}.{qty}": f[qty][0] for qty in quantities})
@@ -103,7 +106,7 @@ class Recorder:
 
     def frame(self, t, q_full, v_full):
         path = self.frames / f"belt_{len(self.series.frames):05d}.vtu"
-        write_vtu(path, belt_polyline(self.model, q_full, v_full, t, self.points))
+        write_vtu(path, scene_mesh(self.model, q_full, v_full, t, self.points))
         self.series.add(t, path.relative_to(self.out))
 
     def close(self):

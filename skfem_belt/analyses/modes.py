@@ -9,9 +9,12 @@ from .common import Clock, Result, finish, newton_settings, output_dir, write_st
 from .stationary import stationary_state, target_speed
 
 
-def modes_at(model, q, v0, count):
-    """Eigenvalues (complex, one per conjugate pair) of the linearisation about q at speed v0."""
-    _, mats = model.evaluate(q, v0=v0, separate=True)
+def modes_at(model, z, v0, count):
+    """Eigenvalues (complex, one per conjugate pair) of the linearisation about the stationary
+    state z at speed v0."""
+    q, v = model.split_stationary(z)
+    _, mats = model.evaluate(q, v, v0=v0, separate=True,
+                             active=model.branches(q, v, v0=v0))
     return quadratic_eigenvalues(mats["K"], mats["C"], mats["M"], count)
 
 
@@ -31,8 +34,9 @@ def run_modes(scene, model, out=None, progress=None):
     for v0 in speeds:
         if failure:
             break
-        result = newton(lambda x: model.evaluate(x, v0=v0), q, settings, model.dof_scale,
-                        model.force_scale)
+        equations, branches = model.stationary_solver(v0=v0)
+        result = newton(equations, q, settings, model.dof_scale, model.force_scale,
+                        branches=branches)
         iterations += result.iterations
         if not result.converged:
             failure = f"no stationary state at v0 = {v0:g} m/s ({result.reason})"
@@ -65,8 +69,9 @@ def run_modes(scene, model, out=None, progress=None):
     if failure:
         summary["error"] = failure
     summary["scene"] = scene.data
-    q_full = model.expand(q)
-    nodes, profile = write_state(out, scene, model, q_full,
+    q_free, v_free = model.split_stationary(q)
+    q_full = model.expand(q_free)
+    nodes, profile = write_state(out, scene, model, q_full, model.expand_rate(v_free),
                                  v0=per_speed[-1]["v0"] if per_speed else 0.0)
     result = Result("modes", failure is None, summary, model, q_full, nodes=nodes,
                     profile=profile, out=out, extra={"modes": {k: np.array(v) for k, v in rows.items()}})

@@ -1,8 +1,7 @@
 """Static analysis: Newton with load stepping, optionally tracking the tangent's stability."""
-from ..solvers.newton import SolverError
+from ..solvers.newton import SolverError, newton
 from ..solvers.stability import locate_crossing, lowest_eigenvalue
 from ..solvers.statics import solve_static
-from ..solvers.newton import newton
 from .common import Clock, Result, finish, newton_settings, output_dir, write_state
 
 
@@ -14,7 +13,7 @@ def run_static(scene, model, out=None, progress=None):
     eigenvalues = []
 
     def monitor(load, q):
-        eigenvalues.append((load, lowest_eigenvalue(model.evaluate(q, load=load)[1])))
+        eigenvalues.append((load, _tangent_eigenvalue(model, q, load)))
 
     failure = None
     try:
@@ -38,19 +37,25 @@ def run_static(scene, model, out=None, progress=None):
     return finish(out, result, failure)
 
 
+def _tangent_eigenvalue(model, q, load):
+    equations, branches = model.stationary_solver(load=load, speed=0.0)
+    return lowest_eigenvalue(equations(q, True, branches(q))[1])
+
+
 def _stability(model, path, eigenvalues, settings):
     """Lowest tangent eigenvalue along the path and the first load factor where it is zero."""
     info = {"lowest_eigenvalue": [[l, e] for l, e in eigenvalues], "critical_load_factor": None}
     states = dict(zip(path.load, path.states))
-    previous = (0.0, lowest_eigenvalue(model.evaluate(path.states[0], load=0.0)[1]))
+    previous = (0.0, _tangent_eigenvalue(model, path.states[0], 0.0))
     for load, value in eigenvalues:
         if previous[1] > 0.0 >= value:
             start = states[previous[0]]
 
             def eigenvalue_at(p):
-                x = newton(lambda y: model.evaluate(y, load=p), start, settings,
-                           model.dof_scale, model.force_scale).x
-                return lowest_eigenvalue(model.evaluate(x, load=p)[1])
+                equations, branches = model.stationary_solver(load=p, speed=0.0)
+                x = newton(equations, start, settings, model.dof_scale, model.force_scale,
+                           branches=branches).x
+                return _tangent_eigenvalue(model, x, p)
 
             info["critical_load_factor"] = locate_crossing(eigenvalue_at, previous[0], load,
                                                            previous[1], value)

@@ -51,16 +51,17 @@ def run_stationary(scene, model, out=None, progress=None):
     out = output_dir(scene, out)
     clock = Clock()
     v0 = target_speed(scene)
-    q, info, failure = stationary_state(scene, model, v0, progress)
-    q_full = model.expand(q)
+    z, info, failure = stationary_state(scene, model, v0, progress)
+    q, v = model.split_stationary(z)
+    q_full, v_full = model.expand(q), model.expand_rate(v)
     summary = {"kind": "stationary", "converged": failure is None, "wall_time_s": clock.elapsed,
                "newton_iterations": info.pop("newton_iterations"), "v0_target": v0}
     summary.update(info)
     if failure:
         summary["error"] = failure
     summary["scene"] = scene.data
-    nodes, profile = write_state(out, scene, model, q_full, t=0.0, v0=summary["v0"],
+    nodes, profile = write_state(out, scene, model, q_full, v_full, v0=summary["v0"],
                                  extra_columns=("speed",))
-    result = Result("stationary", failure is None, summary, model, q_full, nodes=nodes,
+    result = Result("stationary", failure is None, summary, model, q_full, v_full, nodes=nodes,
                     profile=profile, out=out)
     return finish(out, result, failure)

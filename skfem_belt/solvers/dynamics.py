@@ -1,8 +1,9 @@
 """Implicit time integration with Newton iterations and step-size control.
 
-The problem is anything with ``evaluate(q, v, a, t, coefficients=(cK, cC, cM))`` returning the
-residual and cK dR/dq + cC dR/dv + cM dR/da, plus ``dof_scale`` and ``force_scale`` for Newton's
-convergence test.  The time loop knows nothing about belts: the scheme (``schemes.Scheme``)
+The problem is anything with ``evaluate(q, v, a, t, coefficients=(cK, cC, cM), jacobian=True,
+active=None)`` returning the residual and cK dR/dq + cC dR/dv + cM dR/da (or None), plus
+``dof_scale`` and ``force_scale`` for Newton's convergence test; optionally ``branches(q, v, a,
+t)`` for piecewise-smooth problems (see ``newton``).  The time loop knows nothing about belts: the scheme (``schemes.Scheme``)
 says how a step is formed, the ``StepControl`` how long the next one is, the ``observer`` what
 is recorded.  Kept apart as in diffrax (solver, step-size controller, saved output).
 """
@@ -73,6 +74,8 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
     q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
     a = initial_acceleration(problem, q, v, t0) if a0 is None else np.array(a0, dtype=float)
     t, h, streak, index = t0, control.dt, 0, 0
+    factors = None                      # (step size, LU) kept for settings.reuse
+    active = None                       # branches of the last step (piecewise-smooth problems)
     stops = sorted(s for s in stops if t0 < s < t_end) + [t_end]
     last = Step(t, q, v, a, 0.0, 0, 0)
     wall, reported = time.perf_counter(), time.perf_counter()
@@ -81,7 +84,9 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
         step = min(h, next_stop - t)
         if next_stop - (t + step) < 1e-3 * step:      # do not leave a sliver before a stop
             step = next_stop - t
-        result = _step(problem, scheme, settings, q, v, a, t, step)
+        lu = factors[1] if factors is not None and factors[0] == step else None
+        result = _step(problem, scheme, settings, q, v, a, t, step, lu, active)
+        factors = (step, result.lu) if result.converged and result.lu is not None else None
         if not result.converged:
             h = step * control.shrink
             streak = 0
@@ -89,7 +94,7 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
                 raise SolverError(f"time step fell below dt_min = {control.dt_min:g} s at "
                                   f"t = {t:.6g} s ({result.reason})", last=last)
             continue
-        q_new = result.x
+        q_new, active = result.x, result.active
         v_new, a_new = scheme.rates(q_new, q, v, a, step)
         t, q, v, a = (next_stop if step == next_stop - t else t + step), q_new, v_new, a_new
         index += 1
@@ -106,16 +111,25 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
     return last
 
 
-def _step(problem, scheme, settings, q, v, a, t, h):
+def _step(problem, scheme, settings, q, v, a, t, h, lu=None, active=None):
     coefficients = scheme.coefficients(h)
 
-    def evaluate(q_new):
+    def stage(q_new):
         v_new, a_new = scheme.rates(q_new, q, v, a, h)
-        qs, vs, as_, ts = scheme.stage(q_new, v_new, a_new, q, v, a, t, h)
-        return problem.evaluate(qs, vs, as_, ts, coefficients=coefficients)
+        return scheme.stage(q_new, v_new, a_new, q, v, a, t, h)
 
+    def evaluate(q_new, jacobian, active=None):
+        qs, vs, as_, ts = stage(q_new)
+        frozen = {} if active is None else {"active": active}
+        return problem.evaluate(qs, vs, as_, ts, coefficients=coefficients, jacobian=jacobian,
+                                **frozen)
+
+    def branches(q_new, previous):
+        return problem.branches(*stage(q_new), previous=previous)
+
+    switching = hasattr(problem, "branches")
     try:
         return newton(evaluate, scheme.predict(q, v, a, h), settings, problem.dof_scale,
-                      problem.force_scale)
+                      problem.force_scale, lu, branches if switching else None, active)
     except SolverError as err:            # a singular matrix at this step size: try smaller
         return NewtonResult(q, False, 0, np.inf, str(err))

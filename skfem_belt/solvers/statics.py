@@ -34,12 +34,13 @@ class LoadPath:
 
 
 def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_step=1e-4,
-                 v0=None, progress=None, on_step=None):
+                 v0=None, speed=0.0, progress=None, on_step=None):
     """Equilibrium of ``model`` at load factor 1, reached in ``load_steps`` (adaptive) steps.
 
-    ``v0`` solves the stationary equations (eq 31) at that transport speed instead.
-    ``on_step(load, q)`` is called after each converged step (monitoring, stability checks).
-    Returns a ``LoadPath``.
+    The model is evaluated steady (``model.stationary``) with prescribed speeds scaled by
+    ``speed`` (0: statics); ``v0`` solves the stationary equations (eq 31) at that transport
+    speed instead.  ``on_step(load, q)`` is called after each converged step (monitoring,
+    stability checks).  Returns a ``LoadPath``.
     """
     if int(load_steps) != load_steps or load_steps < 1:
         raise ValueError(f"load_steps must be a positive whole number, got {load_steps!r}")
@@ -51,11 +52,12 @@ def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_s
     step = 1.0 / load_steps
     load, previous = 0.0, None
     while load < 1.0 - 1e-12:
-        target = min(1.0, load + step)
+        target = load + step
+        target = 1.0 if target > 1.0 - 1e-9 * step else target
         guess = q if previous is None else q + (q - previous[1]) * (target - load) / (load - previous[0])
         try:
-            result = newton(lambda x: model.evaluate(x, load=target, v0=v0), guess, settings,
-                            scale, force_scale)
+            equations, branches = model.stationary_solver(load=target, v0=v0, speed=speed)
+            result = newton(equations, guess, settings, scale, force_scale, branches=branches)
         except SolverError as err:
             raise SolverError(f"static solve stopped at load factor {target:.6g}: {err}; "
                               f"last converged load factor {load:.6g}", last=path) from None

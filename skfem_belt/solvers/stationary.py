@@ -1,10 +1,14 @@
-"""Stationary states of an axially moving belt (eq 31) by continuation in the speed v0.
+"""Stationary states of an axially moving belt (eq 31) by continuation in the speed.
 
-Starting from an equilibrium at some speed, v0 is increased in steps to the target; at every
-converged state the lowest eigenvalue of the (symmetric part of the) tangent is tracked.  When
-it changes sign the belt has passed a critical (divergence) speed: the crossing is located and
-the solve stops with a ``CriticalSpeed`` error that names it, instead of a Newton loop that
-wanders off on an unstable branch.
+Starting from an equilibrium at some speed, the speed is increased in steps to the target; at
+every converged state the lowest eigenvalue of the (symmetric part of the) tangent is tracked.
+When it changes sign the belt has passed a critical (divergence) speed: the crossing is
+located and the solve stops with a ``CriticalSpeed`` error that names it, instead of a Newton
+loop that wanders off on an unstable branch.
+
+The speed is either the transport speed v0 itself or, for a belt drive, a factor that scales
+every prescribed speed at once (v0 and the driving pulleys' omega): ``parameter = "v0"`` or
+``"speed"``; ``v0_final`` converts the factor to a transport speed in messages.
 """
 from dataclasses import dataclass, field
 
@@ -47,15 +51,19 @@ class SpeedPath:
 
 
 def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSettings(), load=1.0,
-                      stop_at_critical=True, progress=None):
+                      stop_at_critical=True, progress=None, parameter="v0", v0_final=1.0):
     """Stationary states from ``v0_start`` (where q0 is an equilibrium) to ``v0_end``."""
+    def at(p):
+        return model.stationary_solver(load=load, **{parameter: p})
+
     def solve(v0, guess):
-        result = newton(lambda x: model.evaluate(x, load=load, v0=v0), guess, settings,
-                        model.dof_scale, model.force_scale)
-        return result
+        equations, branches = at(v0)
+        return newton(equations, guess, settings, model.dof_scale, model.force_scale,
+                      branches=branches)
 
     def eigenvalue(v0, q):
-        return lowest_eigenvalue(model.evaluate(q, load=load, v0=v0)[1])
+        equations, branches = at(v0)
+        return lowest_eigenvalue(equations(q, True, branches(q))[1])
 
     path = SpeedPath()
     first = solve(v0_start, q0)
@@ -89,10 +97,11 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
                 return eigenvalue(v, solve(v, start).x)
 
             critical = locate_crossing(eigenvalue_at, v_prev, v0, path.eigenvalues[-1], value)
-            raise CriticalSpeed(critical, path)
+            raise CriticalSpeed(critical * (v0_final if parameter == "speed" else 1.0), path)
         path.append(v0, result.x, result.iterations, value)
         if progress is not None:
-            progress(f"v0 = {v0:.6g} m/s: {result.iterations} Newton iterations")
+            name = "v0" if parameter == "v0" else "speed factor"
+            progress(f"{name} = {v0:.6g}: {result.iterations} Newton iterations")
         v_prev = v0
         k += 1
     return path

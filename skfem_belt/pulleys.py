@@ -1,0 +1,204 @@
+"""Rigid pulleys (rolls): kinematics, inertia and load torques.  SI: m, rad, rad/s, kg m^2, N m.
+
+A pulley has a centre m(t) = m0 + u(t) (u a prescribed shift, zero by default) and a rotation
+that is either
+
+- driven: omega(t) prescribed (angle = its time integral); no DOF, the belt's torque on it is
+  a reaction (the driving torque is minus that), or
+- free: the angle theta is a DOF with  I theta_tt + c theta_t + T_load(t) sgn(theta_t) = tau,
+  tau the torque of the belt on the pulley.  The load torque opposes the rotation; sgn is
+  regularised as w / sqrt(w^2 + w_reg^2) so that it is smooth through standstill.
+
+``Pulleys`` is a model term: it owns the free pulleys' DOFs (appended after the belt's) and
+adds their inertia and load; ``contact.RollContact`` adds the belt's torque.
+"""
+from dataclasses import dataclass
+
+import numpy as np
+
+from .functions import PiecewiseLinear
+
+
+@dataclass(frozen=True)
+class Pulley:
+    name: str
+    center: tuple
+    radius: float
+    omega: PiecewiseLinear = None            # prescribed angular velocity (driven pulley)
+    inertia: float = 0.0                     # free pulley
+    damping: float = 0.0                     # viscous bearing torque coefficient [N m s]
+    load_torque: PiecewiseLinear = None      # magnitude of the opposing load torque [N m]
+    shift: tuple = (0.0, 0.0)                # centre displacement reached at shift_times[1]
+    shift_times: tuple = (0.0, 0.0)
+    omega_regularization: float = 1e-3       # [rad/s], for the sign of the load torque
+
+    def __post_init__(self):
+        if not self.radius > 0.0:
+            raise ValueError(f"pulley {self.name}: radius must be positive")
+        if self.omega is None and not self.inertia > 0.0:
+            raise ValueError(f"pulley {self.name}: give a prescribed omega or a positive inertia")
+        if self.omega is not None and (self.inertia or self.load_torque is not None):
+            raise ValueError(f"pulley {self.name}: a driven pulley (omega given) has no inertia "
+                             "or load torque")
+        object.__setattr__(self, "center", np.asarray(self.center, dtype=float))
+        object.__setattr__(self, "shift", np.asarray(self.shift, dtype=float))
+
+    @property
+    def driven(self):
+        return self.omega is not None
+
+    def _shift_fraction(self, t):
+        t0, t1 = self.shift_times
+        if t1 <= t0:
+            return (1.0 if t >= t0 else 0.0), 0.0
+        if t <= t0:
+            return 0.0, 0.0
+        if t >= t1:
+            return 1.0, 0.0
+        return (t - t0) / (t1 - t0), 1.0 / (t1 - t0)
+
+    def center_at(self, t, load=1.0):
+        """Centre position and velocity at time t (None: steady, the shift times ``load``)."""
+        if t is None:
+            return self.center + load * self.shift, np.zeros(2)
+        fraction, rate = self._shift_fraction(t)
+        return self.center + fraction * self.shift, rate * self.shift
+
+    def omega_at(self, t, speed=1.0):
+        """Prescribed angle and angular velocity (None: steady, final omega times ``speed``)."""
+        if t is None:
+            return 0.0, speed * self.omega.final
+        return self.omega.integral(t), self.omega.value(t)
+
+    def final_center(self):
+        return self.center + self.shift
+
+    def breakpoints(self):
+        times = set(self.shift_times) if self.shift_times[1] > self.shift_times[0] else set()
+        for f in (self.omega, self.load_torque):
+            if f is not None:
+                times.update(f.times)
+        return times
+
+
+@dataclass
+class PulleyState:
+    """Pulley kinematics at one evaluation, arrays over pulleys."""
+
+    center: np.ndarray          # (P, 2)
+    center_velocity: np.ndarray  # (P, 2)
+    angle: np.ndarray           # (P,)
+    omega: np.ndarray           # (P,)
+    dof: np.ndarray             # (P,) full DOF index of the angle, -1 for driven pulleys
+    radius: np.ndarray          # (P,)
+
+
+class Pulleys:
+    """Model term for a set of pulleys; DOFs: the angles of the free ones, in order.
+
+    The angles are cyclic: nothing depends on them, only on their rates, so in steady solves
+    the unknowns in their place are the angular velocities (``model.stationary``).
+    """
+
+    cyclic = True
+
+    def __init__(self, pulleys):
+        self.pulleys = tuple(pulleys)
+        names = [p.name for p in self.pulleys]
+        if len(set(names)) != len(names):
+            raise ValueError(f"pulley names must be distinct, got {names}")
+        self.free = [k for k, p in enumerate(self.pulleys) if not p.driven]
+        self.n_dofs = len(self.free)
+        self.first_dof = None
+        self.radius = np.array([p.radius for p in self.pulleys])
+
+    def index(self, name):
+        return [p.name for p in self.pulleys].index(name)
+
+    # --- term protocol ---------------------------------------------------------------------
+    def blocks(self, model):
+        return [self.dofs()[None, :]] if self.n_dofs else []
+
+    def dofs(self):
+        return self.first_dof + np.arange(self.n_dofs)
+
+    def setup(self, model):
+        self._positions = model.pattern.positions(self.dofs(), self.dofs())
+
+    def initial_dofs(self):
+        return np.zeros(self.n_dofs)
+
+    def breakpoints(self):
+        times = set()
+        for p in self.pulleys:
+            times.update(p.breakpoints())
+        return times
+
+    def state(self, q_full, v_full, t, load=1.0, speed=1.0):
+        """Kinematics at time t (None: steady, see ``model.State``)."""
+        P = len(self.pulleys)
+        center, velocity = np.zeros((P, 2)), np.zeros((P, 2))
+        angle, omega = np.zeros(P), np.zeros(P)
+        dof = np.full(P, -1)
+        for k, p in enumerate(self.pulleys):
+            center[k], velocity[k] = p.center_at(t, load)
+            if p.driven:
+                angle[k], omega[k] = p.omega_at(t, speed)
+        if self.n_dofs:
+            dof[self.free] = self.dofs()
+            angle[self.free] = q_full[self.dofs()]
+            omega[self.free] = v_full[self.dofs()]
+        return PulleyState(center, velocity, angle, omega, dof, self.radius)
+
+    def add(self, model, s, acc):
+        if not self.n_dofs:
+            return
+        dofs = self.dofs()
+        inertia = np.array([self.pulleys[k].inertia for k in self.free])
+        damping = np.array([self.pulleys[k].damping for k in self.free])
+        omega = s.v[dofs]
+        load, dload = self._load(s.t, omega)
+        acc.residual[dofs] += inertia * s.a[dofs] + damping * omega + load
+        if acc.jacobian:
+            acc.add_extra("M", self._positions, inertia)
+            acc.add_extra("C", self._positions, damping + dload)
+
+    def _load(self, t, omega):
+        """Opposing load torques of the free pulleys and their derivative by omega."""
+        load, dload = np.zeros(self.n_dofs), np.zeros(self.n_dofs)
+        for i, k in enumerate(self.free):
+            p = self.pulleys[k]
+            if p.load_torque is None:
+                continue
+            T = p.load_torque.final if t is None else p.load_torque.value(t)
+            w, reg = omega[i], p.omega_regularization
+            root = np.sqrt(w * w + reg * reg)
+            load[i] = T * w / root
+            dload[i] = T * reg * reg / root**3
+        return load, dload
+
+    def energies(self, model, q_full, v_full, t):
+        if not self.n_dofs:
+            return {}
+        inertia = np.array([self.pulleys[k].inertia for k in self.free])
+        return {"pulley_kinetic": float(0.5 * inertia @ v_full[self.dofs()] ** 2)}
+
+    def history(self, model, q_full, v_full, t):
+        """<name>.angle [rad] and <name>.omega [rad/s] of every pulley; load_power [W]."""
+        state = self.state(q_full, v_full, t)
+        out = {}
+        for k, p in enumerate(self.pulleys):
+            out[f"{p.name}.angle"] = state.angle[k]
+            out[f"{p.name}.omega"] = state.omega[k]
+        out["load_power"] = self.load_power(v_full, t)
+        return out
+
+    def load_power(self, v_full, t):
+        """Power of the load torques and bearing damping (negative: taken out of the drive)."""
+        if not self.n_dofs:
+            return 0.0
+        omega = v_full[self.dofs()]
+        load, _ = self._load(t, omega)
+        damping = np.array([self.pulleys[k].damping for k in self.free])
+        return float(-(load + damping * omega) @ omega)
+
