@@ -191,7 +191,7 @@ def build_model(scene, **options):
                 raise SceneError("[contact] needs belt.width and belt.thickness")
             terms.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"]))
             if mesh.closed and not supports:
-                terms.append(GaugeSpring(_gauge_node(mesh, regions), 1e-6 * section.EA / mesh.length))
+                terms.append(GaugeSpring(_gauge_node(mesh, regions), 1e-2 * section.EA / mesh.length))
     model = BeltModel(mesh, section, mesh.nodal_values(path), K0=K0, supports=supports,
                       loads=loads, gravity=gravity, transport=transport, transport_form=form,
                       terms=terms, path=path, K0_release=release, **options)

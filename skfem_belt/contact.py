@@ -41,6 +41,7 @@ from scipy.spatial import cKDTree
 from .element import hermite_shape
 
 _ROT = np.array([[0.0, -1.0], [1.0, 0.0]])        # a^perp = _ROT @ a (eq 4)
+_EYE = np.eye(2)
 
 
 def _perp(a):
@@ -59,30 +60,42 @@ def _matvec(A, x):
     return np.einsum("...ij,...j->...i", A, x)
 
 
+# Operators from the 8 DOFs of an element to a 2-vector at a point are sums of the shape
+# functions (and their derivatives) times 2 x 2 matrices: O = sum_a S_a (x) A_a with
+# S = (N, N', N'') of shape (points, 3, 4) and A of shape (points, 3, 2, 2).
+
+def _apply_transpose(S, A, F):
+    """O^T F for each point: (points, 8)."""
+    return np.einsum("pak,paji,pj->pki", S, A, F).reshape(len(F), 8)
+
+
+def _gram(S, A, B):
+    """O_A^T O_B for each point: (points, 8, 8)."""
+    blocks = np.einsum("paji,pbjk->pabik", A, B)
+    return np.einsum("pak,pbl,pabcd->pkcld", S, S, blocks).reshape(len(S), 8, 8)
+
+
 class RollContact:
     """Contact between the belt of a model and the pulleys of a ``pulleys.Pulleys`` term."""
 
     n_dofs = 0
     POINTS = (0.25, 0.75)
+    OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD = 0, 1, 2, 3
 
-    def __init__(self, pulleys, c_c, c_cT, mu, margin=None):
-        if not (c_c > 0 and c_cT >= 0 and mu >= 0):
-            raise ValueError("contact needs c_c > 0, c_cT >= 0 and mu >= 0")
+    def __init__(self, pulleys, c_c, c_cT, mu, margin=None, hysteresis=1e-3):
+        if not (c_c > 0 and c_cT >= 0 and mu >= 0 and 0 <= hysteresis < 1):
+            raise ValueError("contact needs c_c > 0, c_cT >= 0, mu >= 0, 0 <= hysteresis < 1")
         self.pulleys = pulleys
         self.c_c, self.c_cT, self.mu = float(c_c), float(c_cT), float(mu)
         self.margin = margin
+        self.hysteresis = float(hysteresis)
         self.first_dof = None
 
     # --- term protocol ---------------------------------------------------------------------
     def blocks(self, model):
-        free = self.pulleys.dofs() if self.pulleys.n_dofs else np.array([], dtype=int)
         mesh = model.mesh
-        out = []
-        for dof in free:
-            out.append(np.vstack((mesh.element_dofs, np.full(mesh.n_elements, dof))))
-        return out
-
-    OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD = 0, 1, 2, 3
+        return [np.vstack((mesh.element_dofs, np.full(mesh.n_elements, dof)))
+                for dof in (self.pulleys.dofs() if self.pulleys.n_dofs else [])]
 
     def setup(self, model):
         mesh, section = model.mesh, model.section
@@ -91,11 +104,11 @@ class RollContact:
         self.half_thickness = 0.5 * section.thickness
         s = np.array(self.POINTS)
         h = mesh.element_length
-        N, dN, ddN, _ = hermite_shape(s[None, :], h[:, None])          # (4, nel, 2)
+        shapes = hermite_shape(s[None, :], h[:, None])[:3]                  # 3 x (4, nel, 2)
+        self.shapes = np.array(shapes).transpose(2, 3, 0, 1).reshape(-1, 3, 4)  # (points, 3, 4)
         self.element = np.repeat(np.arange(mesh.n_elements), len(s))   # point -> element
         self.x = (mesh.element_start[:, None] + h[:, None] * s).ravel()  # arc length of points
         self.area = np.repeat(0.5 * section.width * h, len(s))         # A_c = W L / 2 (eq 44)
-        self.N = [self._operator(f) for f in (N, dN, ddN)]             # (points, 2, 8)
         self.dofs = mesh.element_dofs[:, self.element].T                # (points, 8)
         self.n_belt = model.n_belt
         self.margin = self.margin if self.margin is not None else section.thickness + h.max()
@@ -103,20 +116,10 @@ class RollContact:
         self.n_pulleys = len(self.pulleys.pulleys)
         self.n_branches = len(self.element) * self.n_pulleys
         self._verlet = None
-        free = list(self.pulleys.free)
-        self._free_slot = {k: i for i, k in enumerate(free)}
-        if free:
-            blocks = np.stack([np.vstack((mesh.element_dofs, np.full(mesh.n_elements, dof)))
-                               for dof in self.pulleys.dofs()])          # (free, 9, nel)
-            self._coupled_positions = np.stack([model.pattern.block_scatter(b) for b in blocks])
-
-    @staticmethod
-    def _operator(shape):
-        n_fun, nel, n_pts = shape.shape
-        op = np.zeros((nel, n_pts, 2, n_fun, 2))
-        for c in range(2):
-            op[:, :, c, :, c] = np.moveaxis(shape, 0, -1)
-        return op.reshape(nel * n_pts, 2, 2 * n_fun)
+        self._free_slot = {k: i for i, k in enumerate(self.pulleys.free)}
+        if self.pulleys.n_dofs:
+            self._coupled_positions = np.stack([model.pattern.block_scatter(b)
+                                                for b in self.blocks(model)])   # (free, nel, 9, 9)
 
     def initial_dofs(self):
         return np.zeros(0)
@@ -131,6 +134,11 @@ class RollContact:
         return {"contact": float(np.sum(0.5 * self.c_c * pairs["area"] * pairs["gap"] ** 2))}
 
     # --- geometry ---------------------------------------------------------------------------
+    def _centreline(self, q_full, points=None):
+        local = q_full[self.dofs if points is None else self.dofs[points]].reshape(-1, 4, 2)
+        S = self.shapes if points is None else self.shapes[points]
+        return np.einsum("pk,pkc->pc", S[:, 0], local), local
+
     def _candidates(self, centreline, state):
         """(point, pulley) index pairs whose distance allows contact (a Verlet list: kept while
         no point moved more than a quarter of the margin and the pulleys did not move)."""
@@ -145,12 +153,10 @@ class RollContact:
     def _search(self, centreline, state, margin):
         P = state.center.shape[0]
         reach = state.radius.max() + margin
-        tree = cKDTree(state.center)
         k = min(P, 2)
-        dist, idx = tree.query(centreline, k=k, distance_upper_bound=reach)
-        dist, idx = dist.reshape(len(centreline), k), idx.reshape(len(centreline), k)
+        dist, idx = cKDTree(state.center).query(centreline, k=k, distance_upper_bound=reach)
+        dist, idx = dist.reshape(len(centreline), k).ravel(), idx.reshape(len(centreline), k).ravel()
         point = np.repeat(np.arange(len(centreline)), k)
-        idx, dist = idx.ravel(), dist.ravel()
         ok = idx < P
         point, pulley, dist = point[ok], idx[ok], dist[ok]
         close = dist <= state.radius[pulley] + margin
@@ -160,51 +166,46 @@ class RollContact:
         """Contact pairs with their kinematics (None if there are none): those with g < 0, or
         with ``active`` (frozen branches) those not frozen off."""
         state = self.pulleys.state(q_full, v_full, t, load, speed)
-        local = q_full[self.dofs]                                     # (points, 8)
         if active is None:
-            r = _matvec(self.N[0], local)
-            point, pulley = self._candidates(r, state)
+            point, pulley = self._candidates(self._centreline(q_full)[0], state)
         else:
             pair = np.flatnonzero(active)
             point, pulley = pair // self.n_pulleys, pair % self.n_pulleys
-            r = np.zeros((len(self.element), 2))
-            r[point] = _matvec(self.N[0][point], local[point])
         if point.size == 0:
             return None
-        a = _matvec(self.N[1][point], local[point])
+        r, local = self._centreline(q_full, point)
+        S = self.shapes[point]
+        a = np.einsum("pk,pkc->pc", S[:, 1], local)
         stretch = np.sqrt(_dot(a, a))
         n = _perp(a) / stretch[:, None]
         m = state.center[pulley]
-        side = np.where(_dot(n, m - r[point]) >= 0.0, 1.0, -1.0)
+        side = np.where(_dot(n, m - r) >= 0.0, 1.0, -1.0)
         y = side * self.half_thickness
-        p = r[point] + y[:, None] * n
-        d = p - m
+        d = r + y[:, None] * n - m                                      # p_c - m (eq 40)
         rho = np.sqrt(_dot(d, d))
-        gap = rho - state.radius[pulley]
-        on = gap < 0.0 if active is None else np.ones(gap.shape, dtype=bool)
-        if not np.any(on):
-            return None
-        point, pulley, a, stretch, n, y, d, rho, gap = (
-            v[on] for v in (point, pulley, a, stretch, n, y, d, rho, gap))
-        local = local[point]
-        vlocal = v_full[self.dofs[point]]
+        gap = rho - state.radius[pulley]                                # eq 41
+        if active is None:
+            on = gap < 0.0
+            if not np.any(on):
+                return None
+            point, pulley, S, local, a, stretch, y, d, rho, gap = (
+                v[on] for v in (point, pulley, S, local, a, stretch, y, d, rho, gap))
         frozen = None if active is None else active[point * self.n_pulleys + pulley]
-        return dict(point=point, pulley=pulley, state=state, local=local, vlocal=vlocal, a=a,
-                    stretch=stretch, n=n, y=y, d=d, rho=rho, gap=gap, v0=v0,
-                    area=self.area[point], p=d + state.center[pulley], frozen=frozen)
+        return dict(point=point, pulley=pulley, state=state, S=S, local=local,
+                    vlocal=v_full[self.dofs[point]].reshape(-1, 4, 2), a=a, stretch=stretch,
+                    y=y, d=d, rho=rho, gap=gap, v0=v0, area=self.area[point], frozen=frozen)
 
     # --- the law and its derivatives -------------------------------------------------------
     def _forces(self, c, jacobian):
-        """Forces on the belt at the active points and their derivatives (eqs 40-49)."""
-        point, pulley, st = c["point"], c["pulley"], c["state"]
-        a, stretch, n, y, v0 = c["a"], c["stretch"], c["n"], c["y"], c["v0"]
-        N, dN, ddN = (op[point] for op in self.N)
-        b = _matvec(ddN, c["local"])
-        u = _matvec(N, c["vlocal"])
-        w = _matvec(dN, c["vlocal"])
+        """Forces on the belt at the contact points and their derivatives (eqs 40-49)."""
+        pulley, st, S = c["pulley"], c["state"], c["S"]
+        a, stretch, y, v0 = c["a"], c["stretch"], c["y"], c["v0"]
+        b = np.einsum("pk,pkc->pc", S[:, 2], c["local"])
+        u = np.einsum("pk,pkc->pc", S[:, 0], c["vlocal"])
+        w = np.einsum("pk,pkc->pc", S[:, 1], c["vlocal"])
         t = a / stretch[:, None]
-        Q = np.eye(2) - _outer(t, t)
-        Dn = np.einsum("ij,pjk->pik", _ROT, Q) / stretch[:, None, None]   # dn/dr'
+        Q = _EYE - _outer(t, t)
+        Dn = (_ROT @ Q) / stretch[:, None, None]                        # dn/dr'
         a_rate = w + v0 * b                                             # material rate of r'
         v_c = u + v0 * a + y[:, None] * _matvec(Dn, a_rate)            # eq 48
         d, rho = c["d"], c["rho"]
@@ -214,7 +215,6 @@ class RollContact:
         omega = st.omega[pulley]
         area = c["area"]
         fN = self.c_c * area * (-c["gap"])                              # |F_N| (eqs 43-44)
-        F_N = fN[:, None] * n_r
         relative = st.center_velocity[pulley] - v_c                     # v_roll - v_c - R w t_r
         rate = _dot(relative, t_r) + R * omega                          # slip rate s
         frozen = c["frozen"]
@@ -226,47 +226,64 @@ class RollContact:
             sign = np.where(frozen == self.SLIP_BACKWARD, -1.0, 1.0)
         f_T = np.where(slip, self.mu * fN * sign, self.c_cT * area * rate)
         F_T = f_T[:, None] * t_r                                        # eq 49, tangential
-        Jp = N + y[:, None, None] * np.einsum("pij,pjk->pik", Dn, dN)  # dp_c/dq = dv_c/dq_t
-        out = dict(F=F_N + F_T, F_N=F_N, F_T=F_T, rate=rate, slip=slip, sign=sign, n_r=n_r,
-                   t_r=t_r, Jp=Jp)
+        F = fN[:, None] * n_r + F_T
+        # dp_c/dq (= dv_c/dq_t) = N (x) I + N' (x) y Dn
+        Jp = np.zeros((len(F), 3, 2, 2))
+        Jp[:, 0] = _EYE
+        Jp[:, 1] = y[:, None, None] * Dn
+        out = dict(F=F, F_T=F_T, rate=rate, slip=slip, sign=sign, t_r=t_r, Jp=Jp)
         if not jacobian:
             return out
-        P_perp = np.eye(2) - _outer(n_r, n_r)
+        P_perp = _EYE - _outer(n_r, n_r)
         dFN_dd = self.c_c * area[:, None, None] * (-_outer(n_r, n_r)
                                                    + (-c["gap"] / rho)[:, None, None] * P_perp)
-        dt_dd = np.einsum("ij,pjk->pik", _ROT, P_perp) / rho[:, None, None]   # dt_roll/dd
+        dt_dd = (_ROT @ P_perp) / rho[:, None, None]                   # dt_roll/dd
         creep = np.where(slip, 0.0, self.c_cT * area)
-        # df_T/dd: creep * ds/dd on stick, mu sign dfN/dd on slip
-        df_dd = (creep[:, None] * np.einsum("pji,pj->pi", dt_dd, relative)
+        # df_T/dd: creep ds/dd on stick, mu sign dfN/dd on slip
+        df_dd = (creep[:, None] * _matvec(np.swapaxes(dt_dd, 1, 2), relative)
                  - np.where(slip, self.mu * sign * self.c_c * area, 0.0)[:, None] * n_r)
         F_d = dFN_dd + _outer(t_r, df_dd) + f_T[:, None, None] * dt_dd      # dF/dd
         F_v = -creep[:, None, None] * _outer(t_r, t_r)                       # dF/dv_c
         F_w = (creep * R)[:, None] * t_r                                     # dF/domega
-        G_rate = _curvature_operator(t, stretch, Q, a_rate)
-        Jv = (v0 * dN - y[:, None, None] * np.einsum("ij,pjk,pkl->pil", _ROT, G_rate, dN)
-              + (v0 * y)[:, None, None] * np.einsum("pij,pjk->pik", Dn, ddN))  # dv_c/dq
-        out.update(F_d=F_d, F_v=F_v, F_w=F_w, Jv=Jv, t=t, Q=Q, dN=dN)
+        # dv_c/dq at fixed rates = N' (x) (v0 I - y R G(a, a_rate)) + N'' (x) v0 y Dn
+        Jv = np.zeros_like(Jp)
+        Jv[:, 1] = v0 * _EYE - y[:, None, None] * (_ROT @ _curvature_operator(t, stretch, Q, a_rate))
+        Jv[:, 2] = (v0 * y)[:, None, None] * Dn
+        out.update(F_d=F_d, F_v=F_v, F_w=F_w, Jv=Jv, t=t, Q=Q)
         return out
 
     # --- assembly --------------------------------------------------------------------------
-    def branches(self, model, s, previous=None):
+    def branches(self, model, s, previous=None, stick=False):
         """Branch of every (point, pulley) pair, flattened: OFF, STICK or SLIP_FORWARD /
-        SLIP_BACKWARD by the law at state s.  Given the ``previous`` branches, a point that
+        SLIP_BACKWARD by the law at state s (``stick``: every point in contact sticks, a
+        first guess for steady rolling).
+
+        Given the ``previous`` branches (those the state was solved with), a point that
         slipped one way and whose slip rate has reversed goes to STICK (it passed through
-        zero relative velocity), not to slip the other way."""
+        zero relative velocity), not to slip the other way; and a point within the relative
+        band ``hysteresis`` of the Coulomb bound keeps its branch.  The band stops points at
+        the stick/slip switch from flipping between solver passes; it changes their friction
+        force by at most that fraction of mu |F_N|."""
         out = np.zeros(self.n_branches, dtype=np.int8)
         c = self._pairs(s.q, s.v, s.t, s.v0, s.load, s.speed)
         if c is not None:
             f = self._forces(c, jacobian=False)
-            branch = np.where(f["slip"], np.where(f["sign"] > 0, self.SLIP_FORWARD,
-                                                  self.SLIP_BACKWARD), self.STICK)
+            slip = f["slip"] & (not stick)
+            forward = f["sign"] > 0
             index = c["point"] * self.n_pulleys + c["pulley"]
             if previous is not None:
                 old = previous[index]
-                reversed_ = (((old == self.SLIP_FORWARD) & (branch == self.SLIP_BACKWARD))
-                             | ((old == self.SLIP_BACKWARD) & (branch == self.SLIP_FORWARD)))
-                branch = np.where(reversed_, self.STICK, branch)
-            out[index] = branch
+                ratio = self.c_cT * c["area"] * np.abs(f["rate"]) / np.maximum(
+                    self.mu * self.c_c * c["area"] * (-c["gap"]), 1e-300)
+                was_slip = old >= self.SLIP_FORWARD
+                was_forward = old == self.SLIP_FORWARD
+                keep = (old != self.OFF) & (np.abs(ratio - 1.0) <= self.hysteresis)
+                keep &= ~was_slip | (forward == was_forward)
+                reversed_ = was_slip & (forward != was_forward)
+                slip = np.where(keep, was_slip, slip & ~reversed_)
+                forward = np.where(keep & was_slip, was_forward, forward)
+            out[index] = np.where(slip, np.where(forward, self.SLIP_FORWARD,
+                                                 self.SLIP_BACKWARD), self.STICK)
         return out
 
     def add(self, model, s, acc):
@@ -274,42 +291,44 @@ class RollContact:
         if c is None:
             return
         f = self._forces(c, acc.jacobian)
-        dofs = self.dofs[c["point"]]
-        F = f["F"]
-        np.add.at(acc.residual, dofs, -np.einsum("pji,pj->pi", f["Jp"], F))
+        S, F, Jp = c["S"], f["F"], f["Jp"]
+        np.add.at(acc.residual, self.dofs[c["point"]], -_apply_transpose(S, Jp, F))
         # the belt's torque on each free pulley is -(p_c - m) x F: residual of theta += d x F
-        state, pulley = c["state"], c["pulley"]
-        moment = c["d"][:, 0] * F[:, 1] - c["d"][:, 1] * F[:, 0]
+        state, pulley, d = c["state"], c["pulley"], c["d"]
         coupled = state.dof[pulley] >= 0
-        np.add.at(acc.residual, state.dof[pulley[coupled]], moment[coupled])
+        np.add.at(acc.residual, state.dof[pulley[coupled]],
+                  (d[:, 0] * F[:, 1] - d[:, 1] * F[:, 0])[coupled])
         if not acc.jacobian:
             return
-        Jp, Jv, dN = f["Jp"], f["Jv"], f["dN"]
-        dF_dq = np.einsum("pij,pjk->pik", f["F_d"], Jp) + np.einsum("pij,pjk->pik", f["F_v"], Jv)
-        dF_dqt = np.einsum("pij,pjk->pik", f["F_v"], Jp)
-        G_F = _curvature_operator(f["t"], c["stretch"], f["Q"], _perp(F))
-        K = -(np.einsum("pji,pjk->pik", Jp, dF_dq)
-              + c["y"][:, None, None] * np.einsum("pji,pjk,pkl->pil", dN, G_F, dN))
-        C = -np.einsum("pji,pjk->pik", Jp, dF_dqt)
+        dF_dq = f["F_d"][:, None] @ Jp + f["F_v"][:, None] @ f["Jv"]    # dF/dq operator
+        dF_dqt = f["F_v"][:, None] @ Jp                                  # dF/dq_t operator
+        # d/dq of the offset point's virtual displacement: y N'^T G(a, F^perp) N'
+        curvature = np.zeros((len(F), 3, 3, 2, 2))
+        curvature[:, 1, 1] = c["y"][:, None, None] * _curvature_operator(f["t"], c["stretch"],
+                                                                          f["Q"], _perp(F))
+        K = -(_gram(S, Jp, dF_dq)
+              + np.einsum("pak,pbl,pabcd->pkcld", S, S, curvature).reshape(len(F), 8, 8))
+        C = -_gram(S, Jp, dF_dqt)
         elements = self.element[c["point"]]
-        if not np.all(coupled):
-            rest = ~coupled
+        rest = ~coupled
+        if np.any(rest):
             acc.add_extra("K", self._element_positions[elements[rest]], K[rest])
             acc.add_extra("C", self._element_positions[elements[rest]], C[rest])
         if np.any(coupled):
-            slot = np.array([self._free_slot[k] for k in pulley[coupled]])
-            positions = self._coupled_positions[slot, elements[coupled]]    # (n, 9, 9)
-            Pd = _perp(c["d"][coupled])                                      # d(d x F)/dF = d^perp
-            mF = -_perp(F[coupled])                                          # d(d x F)/dd
-            K9 = np.zeros((coupled.sum(), 9, 9))
+            sel = coupled
+            slot = np.array([self._free_slot[k] for k in pulley[sel]])
+            positions = self._coupled_positions[slot, elements[sel]]       # (n, 9, 9)
+            Pd = _perp(d[sel])                                              # d(d x F)/dF
+            mF = -_perp(F[sel])                                             # d(d x F)/dd
+            K9 = np.zeros((sel.sum(), 9, 9))
             C9 = np.zeros_like(K9)
-            K9[:, :8, :8] = K[coupled]
-            C9[:, :8, :8] = C[coupled]
-            C9[:, :8, 8] = -np.einsum("pji,pj->pi", Jp[coupled], f["F_w"][coupled])
-            K9[:, 8, :8] = (np.einsum("pi,pik->pk", mF, Jp[coupled])
-                            + np.einsum("pi,pik->pk", Pd, dF_dq[coupled]))
-            C9[:, 8, :8] = np.einsum("pi,pik->pk", Pd, dF_dqt[coupled])
-            C9[:, 8, 8] = _dot(Pd, f["F_w"][coupled])
+            K9[:, :8, :8] = K[sel]
+            C9[:, :8, :8] = C[sel]
+            C9[:, :8, 8] = -_apply_transpose(S[sel], Jp[sel], f["F_w"][sel])
+            K9[:, 8, :8] = (_apply_transpose(S[sel], Jp[sel], mF)
+                            + _apply_transpose(S[sel], dF_dq[sel], Pd))
+            C9[:, 8, :8] = _apply_transpose(S[sel], dF_dqt[sel], Pd)
+            C9[:, 8, 8] = _dot(Pd, f["F_w"][sel])
             acc.add_extra("K", positions, K9)
             acc.add_extra("C", positions, C9)
 
@@ -330,6 +349,25 @@ class RollContact:
         np.add.at(force, c["pulley"], -F)
         out.update(friction_power=float(np.sum(_dot(f["F_T"], f["t_r"]) * f["rate"])),
                    active=int(c["point"].size), slipping=int(f["slip"].sum()))
+        return out
+
+    def rolling_rates(self, model, s):
+        """Angular velocities at which the free pulleys would roll with the belt without slip
+        (the tangential material speed at their contact points over the radius, weighted by
+        the normal force): a first guess for steady solves.  {full DOF index: omega}."""
+        c = self._pairs(s.q, s.v, s.t, s.v0, s.load, s.speed)
+        if c is None:
+            return {}
+        f = self._forces(c, jacobian=False)
+        state, pulley = c["state"], c["pulley"]
+        belt_speed = f["rate"] - state.radius[pulley] * state.omega[pulley]   # -(v_c . t_r) + m_t . t_r
+        weight = -c["gap"]
+        out = {}
+        for k in self.pulleys.free:
+            sel = pulley == k
+            if np.any(sel):
+                out[int(state.dof[k])] = float(-np.sum(weight[sel] * belt_speed[sel])
+                                               / np.sum(weight[sel]) / state.radius[k])
         return out
 
     def history(self, model, q_full, v_full, t):

@@ -54,7 +54,9 @@ class GaugeSpring:
     along its own path at no cost: the steady equations are singular in that direction (and
     for the transport element the same motion is the configuration drifting through the mesh).
     This spring fixes that gauge; it is ``steady_only`` (the model skips it in dynamic
-    evaluations) and so weak that its force, reported by ``force``, is negligible.
+    evaluations).  Its stiffness (1 % of EA per belt length in scenes) keeps the drift at
+    micrometres; the force it has to supply, reported by ``force`` and in summary.json, is
+    what the discretisation leaves unbalanced along the belt (1e-5 N in the paper's drive).
     """
 
     n_dofs = 0

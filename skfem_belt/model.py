@@ -309,13 +309,13 @@ class BeltModel:
                      active=active)
 
     def branches(self, q, v=None, a=None, t=None, *, load=1.0, v0=None, speed=1.0,
-                 previous=None):
+                 previous=None, stick=False):
         """Which branch of their piecewise-smooth laws the switching points of the terms are on
         (contact off / stick / slip), as one integer array; None if no term switches.
         ``previous`` (an earlier result) lets a term make switches depend on the old branch."""
         state = self._state(q, v, a, t, load, v0, speed)
         old = self._split_branches(previous) if previous is not None else {}
-        parts = [term.branches(self, state, old.get(id(term)))
+        parts = [term.branches(self, state, old.get(id(term)), stick=stick)
                  for term in self.terms if hasattr(term, "branches")]
         return np.concatenate(parts) if parts else None
 
@@ -379,9 +379,27 @@ class BeltModel:
         data = np.where(self._cyclic_columns, mats["C"].data, mats["K"].data)
         return R, self.pattern.matrix(data)
 
-    def stationary_branches(self, z, *, load=1.0, v0=None, speed=1.0, previous=None):
+    def stationary_guess(self, z, *, load=1.0, v0=None, speed=1.0):
+        """z with its cyclic entries (pulley angular velocities) set to rolling without slip,
+        where a term can tell (a start for steady solves)."""
         q, v = self.split_stationary(z)
-        return self.branches(q, v, None, None, load=load, v0=v0, speed=speed, previous=previous)
+        state = self._state(q, v, None, None, load, v0, speed)
+        z = np.array(z, dtype=float)
+        for term in self.terms:
+            if hasattr(term, "rolling_rates"):
+                for dof, rate in term.rolling_rates(self, state).items():
+                    z[self.pattern.reduced[dof]] = rate
+        return z
+
+    def stationary_branches(self, z, *, load=1.0, v0=None, speed=1.0, previous=None,
+                            stick=None):
+        """Branches at a steady state; without ``previous`` (the start of a solve) every point
+        in contact is taken to stick (the usual state of steady rolling) unless ``stick`` is
+        False."""
+        q, v = self.split_stationary(z)
+        stick = previous is None if stick is None else stick
+        return self.branches(q, v, None, None, load=load, v0=v0, speed=speed, previous=previous,
+                             stick=stick)
 
     def stationary_solver(self, **kwargs):
         """(equations(z, jacobian, active), branches(z)) of the steady problem, for ``newton``."""
@@ -501,6 +519,16 @@ class BeltModel:
         r = self.tables.values(qb)
         velocity = material_velocity(self.tables, vb, qb, v0)
         return self.section.rhoA * self.tables.integrate(r[0] * velocity[1] - r[1] * velocity[0])
+
+    def tangential_displacement(self, q_full):
+        """Mean displacement of the nodes along their reference tangents [m]: how far the
+        configuration has moved along the belt (the material's travel for the standard
+        element, the configuration's drift through the mesh for the transport element)."""
+        mesh = self.mesh
+        r = q_full[mesh.nodal_dofs[:2]] - self.reference[mesh.nodal_dofs[:2]]
+        t0 = self.reference[mesh.nodal_dofs[2:]]
+        t0 = t0 / np.hypot(t0[0], t0[1])
+        return float(np.mean(np.einsum("cn,cn->n", r, t0)))
 
     def term_fields(self, q_full, x, t=None):
         """Fields that terms define along the belt (contact_pressure [Pa] with roll contact)."""

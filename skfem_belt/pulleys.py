@@ -8,6 +8,7 @@ that is either
 - free: the angle theta is a DOF with  I theta_tt + c theta_t + T_load(t) sgn(theta_t) = tau,
   tau the torque of the belt on the pulley.  The load torque opposes the rotation; sgn is
   regularised as w / sqrt(w^2 + w_reg^2) so that it is smooth through standstill.
+  Steady (static, stationary) evaluations scale prescribed speeds and load torques together.
 
 ``Pulleys`` is a model term: it owns the free pulleys' DOFs (appended after the belt's) and
 adds their inertia and load; ``contact.RollContact`` adds the belt's torque.
@@ -157,20 +158,23 @@ class Pulleys:
         inertia = np.array([self.pulleys[k].inertia for k in self.free])
         damping = np.array([self.pulleys[k].damping for k in self.free])
         omega = s.v[dofs]
-        load, dload = self._load(s.t, omega)
+        load, dload = self._load(s.t, omega, s.speed)
         acc.residual[dofs] += inertia * s.a[dofs] + damping * omega + load
         if acc.jacobian:
             acc.add_extra("M", self._positions, inertia)
             acc.add_extra("C", self._positions, damping + dload)
 
-    def _load(self, t, omega):
-        """Opposing load torques of the free pulleys and their derivative by omega."""
+    def _load(self, t, omega, speed=1.0):
+        """Opposing load torques of the free pulleys and their derivative by omega.
+
+        In a steady evaluation (t None) the load is its final value times ``speed``: a belt
+        drive at rest carries no load, and spinning it up raises the load with the speed."""
         load, dload = np.zeros(self.n_dofs), np.zeros(self.n_dofs)
         for i, k in enumerate(self.free):
             p = self.pulleys[k]
             if p.load_torque is None:
                 continue
-            T = p.load_torque.final if t is None else p.load_torque.value(t)
+            T = speed * p.load_torque.final if t is None else p.load_torque.value(t)
             w, reg = omega[i], p.omega_regularization
             root = np.sqrt(w * w + reg * reg)
             load[i] = T * w / root

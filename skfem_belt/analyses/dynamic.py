@@ -86,6 +86,7 @@ class Recorder:
         row = {"t": t, "dt": h, "newton_iterations": iterations}
         row.update({f"{k}_energy": v for k, v in energies.items()})
         row["belt_angular_momentum"] = self.model.angular_momentum(q_full, v_full, t)
+        row["tangential_displacement"] = self.model.tangential_displacement(q_full)
         row.update(self.model.term_history(q_full, v_full, t))
         for name, x, quantities in self.probes:
             f = self.model.fields(q_full, np.array([x]), v_full, t)

@@ -23,7 +23,7 @@ def run_modes(scene, model, out=None, progress=None):
     out = output_dir(scene, out)
     clock = Clock()
     settings = newton_settings(analysis)
-    speeds = sorted(analysis.get("v0_values", [target_speed(scene)]))
+    speeds = sorted(analysis.get("v0_values", [target_speed(model)]))
     count = analysis["modes"]
     # the static state, then each speed's stationary state from the previous one; beyond a
     # critical speed the (unstable) stationary branch is followed: its modes show the instability

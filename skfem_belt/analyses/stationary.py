@@ -1,13 +1,23 @@
-"""Stationary (quasi-static) analysis of an axially moving belt, eq 31."""
+"""Stationary (quasi-static) analysis of an axially moving belt, eq 31.
+
+A belt drive is spun up as a whole: every prescribed speed (transport v0 and the driving
+pulleys' omega) is scaled by a factor that goes from 0 (the static state) to 1; free pulleys
+turn at the angular velocity their torque balance asks for (an unknown of the solve).  Then
+the transport speed is corrected to the one at which nothing drifts through the mesh
+(``solvers.stationary.zero_drift_speed``): v0 in summary.json is that speed, v0_prescribed
+the scene's.
+"""
+import numpy as np
+
 from ..solvers.newton import SolverError
-from ..solvers.stationary import CriticalSpeed, continue_in_speed
+from ..solvers.stationary import CriticalSpeed, continue_in_speed, zero_drift_speed
 from ..solvers.statics import solve_static
 from .common import Clock, Result, finish, newton_settings, output_dir, write_state
 
 
-def target_speed(scene):
-    transport = scene.get("transport")
-    return 0.0 if transport is None else transport["v0"]["values"][-1]
+def target_speed(model):
+    """The transport speed of the steady state: the final value of v0(t)."""
+    return model.speed(None)[0]
 
 
 def stationary_state(scene, model, v0, progress=None):
@@ -26,14 +36,21 @@ def stationary_state(scene, model, v0, progress=None):
         info["newton_iterations"] = path.newton_iterations
         return path.final, info, str(err)
     info["newton_iterations"] = static.newton_iterations
-    if v0 == 0.0:
+    drive = scene["pulley"]                     # a belt drive spins up as a whole
+    if v0 == 0.0 and not drive:
         return static.final, info, None
     try:
-        path = continue_in_speed(model, static.final, 0.0, v0, analysis["speed_steps"], settings,
-                                 progress=progress)
+        if drive:
+            path = continue_in_speed(model, static.final, 0.0, 1.0, analysis["speed_steps"],
+                                     settings, progress=progress, parameter="speed",
+                                     v0_final=v0, stop_at_critical=False)
+        else:
+            path = continue_in_speed(model, static.final, 0.0, v0, analysis["speed_steps"],
+                                     settings, progress=progress)
     except CriticalSpeed as err:
         info.update(critical_speed=err.speed, newton_iterations=info["newton_iterations"]
-                    + err.last.newton_iterations, v0=err.last.speeds[-1])
+                    + err.last.newton_iterations,
+                    v0=err.last.speeds[-1] * (v0 if drive else 1.0))
         return err.last.final, info, str(err)
     except SolverError as err:
         path = err.last
@@ -41,16 +58,42 @@ def stationary_state(scene, model, v0, progress=None):
     else:
         failure = None
     info["newton_iterations"] += path.newton_iterations
+    gauge = next((t for t in model.terms if getattr(t, "steady_only", False)), None)
+    if drive and failure is None and gauge is not None and model.transport is not None:
+        try:
+            v_steady, z, count = zero_drift_speed(model, path.final, v0, gauge, settings)
+        except SolverError as err:
+            failure = f"stationary belt drive: {err}"
+        else:
+            info["newton_iterations"] += count
+            info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
+            return z, info, None
     if path.speeds:
-        info["v0"] = path.speeds[-1]
-        info["lowest_eigenvalue"] = path.eigenvalues[-1]
+        info["v0"] = path.speeds[-1] * (v0 if drive else 1.0)
+        info["speed_factor"] = path.speeds[-1] if drive else None
+        if not drive:
+            info["lowest_eigenvalue"] = path.eigenvalues[-1]
     return (path.final if path.states else static.final), info, failure
+
+
+def _pulley_states(model, q_full, v_full, speed, v0):
+    """{name: {omega [rad/s], torque [N m] of the belt on it}} in a steady state reached at
+    speed factor ``speed`` and transport speed ``v0``."""
+    drive = next((t for t in model.terms if hasattr(t, "pulleys") and hasattr(t, "state")), None)
+    contact = next((t for t in model.terms if hasattr(t, "report")), None)
+    if drive is None:
+        return {}
+    state = drive.state(q_full, v_full, None, speed=speed)
+    torque = (contact.report(model, q_full, v_full, None, v0, speed=speed)["torque"]
+              if contact is not None else np.zeros(len(drive.pulleys)))
+    return {p.name: {"omega": float(state.omega[k]), "torque": float(torque[k])}
+            for k, p in enumerate(drive.pulleys)}
 
 
 def run_stationary(scene, model, out=None, progress=None):
     out = output_dir(scene, out)
     clock = Clock()
-    v0 = target_speed(scene)
+    v0 = target_speed(model)
     z, info, failure = stationary_state(scene, model, v0, progress)
     q, v = model.split_stationary(z)
     q_full, v_full = model.expand(q), model.expand_rate(v)
@@ -59,6 +102,13 @@ def run_stationary(scene, model, out=None, progress=None):
     summary.update(info)
     if failure:
         summary["error"] = failure
+    pulleys = _pulley_states(model, q_full, v_full, info.get("speed_factor") or 0.0,
+                             summary["v0"])
+    if pulleys:
+        summary["pulleys"] = pulleys
+    gauge = next((t for t in model.terms if hasattr(t, "steady_only")), None)
+    if gauge is not None:
+        summary["gauge_force"] = gauge.force(q_full)
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q_full, v_full, v0=summary["v0"],
                                  extra_columns=("speed",))

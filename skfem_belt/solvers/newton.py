@@ -6,8 +6,10 @@ Three refinements over the textbook iteration:
   name the branch every switching point is on.  Each pass of Newton then runs with the
   branches frozen (a smooth system, quadratic convergence); if the converged state lies on
   other branches, they are updated and Newton runs again, at most ``max_passes`` times (a
-  primal-dual active-set strategy).  A point still switching after that sits at a kink of a
-  continuous law, where either branch gives nearly the same force; the last pass is kept.
+  primal-dual active-set strategy).  If the branches still change after that (points at
+  the kinks of a continuous law pushing each other across), a semi-smooth Newton iteration
+  on the law itself finishes the solve, with a backtracking line search on |R| against the
+  cycling that plain semi-smooth Newton is prone to.
 
 - ``max_jacobians``: after that many Jacobian updates in one solve the last factorisation is
   kept (a chord iteration).  Piecewise-smooth laws (contact on/off, stick/slip) can make full
@@ -47,7 +49,7 @@ class NewtonSettings:
     max_jacobians: int = 25
     reuse: bool = False
     refresh_ratio: float = 0.2
-    max_passes: int = 4
+    max_passes: int = 3
 
     def __post_init__(self):
         if not (self.tol > 0 and self.residual_tol > 0 and self.max_iterations >= 1
@@ -66,9 +68,10 @@ class NewtonResult:
     reason: str = ""
     lu: object = None          # the factorisation last used (for ``reuse``)
     jacobians: int = 0
-    passes: int = 1            # active-set passes (with ``branches``)
-    settled: bool = True       # the branches of the result are those it was solved with
-    active: object = None      # the branches of the last pass
+    passes: int = 1            # active-set passes (with ``branches``); max_passes + 1 if the
+    active: object = None      # semi-smooth iteration had to finish; the branches at the end
+    settled: bool = True       # False: converged on frozen branches that the law would change
+    law_residual: float = 0.0  # max |R| of the law itself at x when not settled
 
 
 def factorize(J):
@@ -114,8 +117,49 @@ def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0, 
         if np.array_equal(found, active):
             return result
         active, x, lu = found, result.x, result.lu
+    final = _semismooth(lambda y, jac: evaluate(y, jac, None), result.x, settings, scale)
+    final.iterations += iterations
+    final.jacobians += jacobians
+    final.passes = settings.max_passes + 1
+    if final.converged:
+        final.active = branches(final.x, None)
+        return final
+    # the last pass solved its branches exactly; the points still switching sit at kinks of
+    # a continuous law: keep it, and say how far it is from the law
+    result.iterations, result.jacobians = final.iterations, final.jacobians
     result.settled = False
+    result.law_residual = float(np.max(np.abs(evaluate(result.x, False, None)[0]), initial=0.0))
+    result.reason = (f"branches unsettled after {settings.max_passes} passes (residual of the "
+                     f"law {result.law_residual:.3g})")
     return result
+
+
+def _semismooth(evaluate, x0, settings, scale, backtracks=12):
+    """Newton on a piecewise-smooth residual with a backtracking line search on |R|_2."""
+    x = np.array(x0, dtype=float)
+    R, J = evaluate(x, True)
+    norm = float(np.linalg.norm(R))
+    for k in range(1, settings.max_iterations + 1):
+        lu = factorize(J)
+        dx = lu.solve(-R)
+        if not np.all(np.isfinite(dx)):
+            return NewtonResult(x, False, k, np.inf, "the Newton update is not finite")
+        if float(np.max(np.abs(dx) / scale, initial=0.0)) <= settings.tol:
+            return NewtonResult(x + dx, True, k, norm, lu=lu, jacobians=k)
+        step = 1.0
+        for _ in range(backtracks):
+            R_new, J_new = evaluate(x + step * dx, True)
+            new_norm = float(np.linalg.norm(R_new))
+            if np.isfinite(new_norm) and new_norm <= (1.0 - 1e-4 * step) * norm:
+                break
+            step *= 0.5
+        else:
+            return NewtonResult(x, False, k, norm, "the line search found no decrease of the "
+                                "residual", jacobians=k)
+        x, R, J, norm = x + step * dx, R_new, J_new, new_norm
+    return NewtonResult(x, False, settings.max_iterations, norm,
+                        f"no convergence in {settings.max_iterations} semi-smooth Newton "
+                        "iterations", jacobians=settings.max_iterations)
 
 
 def _newton(evaluate, x0, settings, scale, force_scale, lu):

@@ -13,6 +13,7 @@ every prescribed speed at once (v0 and the driving pulleys' omega): ``parameter 
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.sparse as sp
 
 from .newton import NewtonSettings, SolverError, newton
 from .stability import locate_crossing, lowest_eigenvalue
@@ -52,16 +53,31 @@ class SpeedPath:
 
 def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSettings(), load=1.0,
                       stop_at_critical=True, progress=None, parameter="v0", v0_final=1.0):
-    """Stationary states from ``v0_start`` (where q0 is an equilibrium) to ``v0_end``."""
+    """Stationary states from ``v0_start`` (where q0 is an equilibrium) to ``v0_end``.
+
+    With ``stop_at_critical`` the lowest eigenvalue of the tangent's symmetric part is tracked
+    (meaningful for conservative systems: a tensioned span, a free ring); a belt drive with
+    friction is not conservative and is continued without it.  Pulley angular velocities
+    start each step from rolling without slip (``model.stationary_guess``).  The shape
+    starts from a secant predictor in v0; a belt drive's spin-up starts from the previous
+    state (its configuration may slide along the belt, which a secant would extrapolate).
+    """
     def at(p):
         return model.stationary_solver(load=load, **{parameter: p})
 
     def solve(v0, guess):
         equations, branches = at(v0)
-        return newton(equations, guess, settings, model.dof_scale, model.force_scale,
-                      branches=branches)
+        guess = model.stationary_guess(guess, load=load, **{parameter: v0})
+        try:
+            return newton(equations, guess, settings, model.dof_scale, model.force_scale,
+                          branches=branches)
+        except SolverError as err:
+            raise SolverError(f"stationary solve at {parameter} = {v0:.6g}: {err}",
+                              last=path) from None
 
     def eigenvalue(v0, q):
+        if not stop_at_critical:
+            return np.nan
         equations, branches = at(v0)
         return lowest_eigenvalue(equations(q, True, branches(q))[1])
 
@@ -76,7 +92,7 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
     while k < len(speeds):
         v0 = speeds[k]
         q_prev = path.final
-        if len(path.states) > 1:                          # secant predictor
+        if len(path.states) > 1 and parameter == "v0":    # secant predictor
             ds = path.speeds[-1] - path.speeds[-2]
             guess = q_prev + (q_prev - path.states[-2]) * (v0 - v_prev) / ds
         else:
@@ -105,3 +121,50 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
         v_prev = v0
         k += 1
     return path
+
+
+def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings()):
+    """The transport speed at which a belt drive is truly stationary, and its state.
+
+    With friction, a steady state of the transport element exists only if the material
+    speed in the stick zones matches the pulleys: v0 (1 + eps_stick) = R omega.  At another
+    v0 the configuration would drift through the mesh.  So v0 becomes an unknown, and the
+    equation that goes with it holds the ``gauge`` node at its reference position along the
+    belt (its spring is then unloaded): a bordered Newton system whose extra column, dR/dv0,
+    is a finite difference (speed factor 1: prescribed pulley speeds at their final values).
+    Returns (v0, z, Newton iterations).
+    """
+    n = model.n
+    rows = model.pattern.reduced[gauge.dofs]
+    if np.any(rows < 0):
+        raise SolverError("the gauge node of the belt drive is fixed by a support")
+    delta = 1e-7 * max(abs(v0), 1e-3)
+
+    def split(w):
+        return w[:n], w[n]
+
+    def evaluate(w, jacobian, active=None):
+        z, v = split(w)
+        R, J = model.stationary(z, v0=v, jacobian=jacobian, active=active)
+        q = model.expand(model.split_stationary(z)[0])
+        gap = gauge.direction @ (q[gauge.dofs] - gauge.anchor)
+        R_aug = np.append(R, gap)
+        if not jacobian:
+            return R_aug, None
+        R_plus = model.stationary(z, v0=v + delta, jacobian=False, active=active)[0]
+        column = sp.csr_matrix(((R_plus - R) / delta)[:, None])
+        row = sp.csr_matrix((gauge.direction, (np.zeros(2, dtype=int), rows)), shape=(1, n))
+        return R_aug, sp.bmat([[J, column], [row, None]], format="csr")
+
+    def branches(w, previous=None):
+        z, v = split(w)
+        return model.stationary_branches(z, v0=v, previous=previous)
+
+    scale = np.append(model.dof_scale, max(abs(v0), 1e-3))
+    start = model.stationary_branches(z0, v0=v0, stick=False)     # z0's own slip arcs
+    result = newton(evaluate, np.append(z0, v0), settings, scale, model.force_scale,
+                    branches=branches, active=start)
+    if not result.converged:
+        raise SolverError(f"no drift-free steady state ({result.reason})")
+    z, v = split(result.x)
+    return float(v), z, result.iterations
