@@ -66,13 +66,26 @@ def _matvec(A, x):
 
 def _apply_transpose(S, A, F):
     """O^T F for each point: (points, 8)."""
-    return np.einsum("pak,paji,pj->pki", S, A, F).reshape(len(F), 8)
+    AtF = (np.swapaxes(A, -1, -2) @ F[:, None, :, None])[..., 0]          # (p, 3, 2)
+    return (np.swapaxes(S, 1, 2) @ AtF).reshape(len(F), 8)
 
 
-def _gram(S, A, B):
-    """O_A^T O_B for each point: (points, 8, 8)."""
-    blocks = np.einsum("paji,pbjk->pabik", A, B)
-    return np.einsum("pak,pbl,pabcd->pkcld", S, S, blocks).reshape(len(S), 8, 8)
+def _shape_products(S):
+    """S_a[k] S_b[l] for each point, as (points, 16 (k, l), 9 (a, b))."""
+    SS = S[:, :, None, :, None] * S[:, None, :, None, :]                  # (p, a, b, k, l)
+    return SS.reshape(len(S), 9, 16).transpose(0, 2, 1)
+
+
+def _assemble_blocks(SS, blocks):
+    """sum_ab S_a[k] S_b[l] blocks_ab[c, d] as (points, 8, 8); blocks of shape (p, 3, 3, 2, 2)."""
+    p = len(blocks)
+    out = SS @ blocks.reshape(p, 9, 4)                                     # (p, (k, l), (c, d))
+    return out.reshape(p, 4, 4, 2, 2).transpose(0, 1, 3, 2, 4).reshape(p, 8, 8)
+
+
+def _gram_blocks(A, B):
+    """A_a^T B_b for each point: (points, 3, 3, 2, 2)."""
+    return np.swapaxes(A, -1, -2)[:, :, None] @ B[:, None]
 
 
 class RollContact:
@@ -306,9 +319,9 @@ class RollContact:
         curvature = np.zeros((len(F), 3, 3, 2, 2))
         curvature[:, 1, 1] = c["y"][:, None, None] * _curvature_operator(f["t"], c["stretch"],
                                                                           f["Q"], _perp(F))
-        K = -(_gram(S, Jp, dF_dq)
-              + np.einsum("pak,pbl,pabcd->pkcld", S, S, curvature).reshape(len(F), 8, 8))
-        C = -_gram(S, Jp, dF_dqt)
+        SS = _shape_products(S)
+        K = -_assemble_blocks(SS, _gram_blocks(Jp, dF_dq) + curvature)
+        C = -_assemble_blocks(SS, _gram_blocks(Jp, dF_dqt))
         elements = self.element[c["point"]]
         rest = ~coupled
         if np.any(rest):

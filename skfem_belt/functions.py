@@ -8,8 +8,10 @@ import numpy as np
 class PiecewiseLinear:
     """Linear interpolation of ``values`` at ``times`` [s], constant before and after.
 
-    ``value(t)``, its rate ``rate(t)`` (the slope of the active piece; at a break the later
-    piece's) and its integral from 0 to t, ``integral(t)`` (an angle from an angular velocity).
+    ``value(t)``, its rate ``rate(t)`` and its integral from 0 to t, ``integral(t)`` (an angle
+    from an angular velocity).  At a break the rate is that of the piece that ends there: a
+    time step that lands on a kink sees the rate it integrated; the integrator restarts just
+    after the kink, where the next piece's rate holds.
     """
 
     times: tuple
@@ -41,9 +43,9 @@ class PiecewiseLinear:
 
     def rate(self, t):
         times, values = self.times, self.values
-        if len(times) < 2 or t < times[0] or t >= times[-1]:
+        if len(times) < 2 or t <= times[0] or t > times[-1]:
             return 0.0
-        k = int(np.searchsorted(times, t, side="right")) - 1
+        k = int(np.searchsorted(times, t, side="left")) - 1
         return (values[k + 1] - values[k]) / (times[k + 1] - times[k])
 
     def integral(self, t):

@@ -54,7 +54,7 @@ class Pulley:
             return (1.0 if t >= t0 else 0.0), 0.0
         if t <= t0:
             return 0.0, 0.0
-        if t >= t1:
+        if t > t1:                           # at t1 the rate of the ending ramp (see functions)
             return 1.0, 0.0
         return (t - t0) / (t1 - t0), 1.0 / (t1 - t0)
 

@@ -3,6 +3,7 @@ import numpy as np
 
 from ..build import node_of
 from ..output import CsvAppender, PvdSeries, scene_mesh, write_vtu
+from ..plots import plot_profile, plot_pulleys, render
 from ..schema import SceneError
 from ..solvers.dynamics import StepControl, integrate
 from ..solvers.newton import SolverError
@@ -153,9 +154,19 @@ def run_dynamic(scene, model, out=None, progress=None):
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q_full, v_full, last.t,
                                  extra_columns=("speed",))
+    _pictures(out, scene, model, q_full, v_full, last.t, profile)
     result = Result("dynamic", failure is None, summary, model, q_full, v_full, nodes=nodes,
                     profile=profile, out=out, extra={"history": out / "history.csv"})
     return finish(out, result, failure)
+
+
+def _pictures(out, scene, model, q_full, v_full, t, profile):
+    """omega.png (pulleys), profile.png (along the belt) and belt.png (pyvista)."""
+    names = [p["name"] for p in scene["pulley"]]
+    if names and (out / "history.csv").exists():
+        plot_pulleys(out / "omega.png", out / "history.csv", names)
+    plot_profile(out / "profile.png", profile)
+    render(str(out / "belt.png"), scene_mesh(model, q_full, v_full, t))
 
 
 class _Start:

@@ -72,7 +72,9 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
     if not t_end > t0:
         raise ValueError(f"t_end must be after the start time {t0}, got {t_end}")
     q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
-    a = initial_acceleration(problem, q, v, t0) if a0 is None else np.array(a0, dtype=float)
+    # the motion starts at t0: rates of prescribed functions are those just after it
+    a = (initial_acceleration(problem, q, v, float(np.nextafter(t0, np.inf))) if a0 is None
+         else np.array(a0, dtype=float))
     t, h, streak, index = t0, control.dt, 0, 0
     factors = None                      # (step size, LU) kept for settings.reuse
     active = None                       # branches of the last step (piecewise-smooth problems)
@@ -96,7 +98,13 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
             continue
         q_new, active = result.x, result.active
         v_new, a_new = scheme.rates(q_new, q, v, a, step)
-        t, q, v, a = (next_stop if step == next_stop - t else t + step), q_new, v_new, a_new
+        landed = step == next_stop - t
+        t, q, v, a = (next_stop if landed else t + step), q_new, v_new, a_new
+        if landed and t < t_end:
+            # a prescribed function has a kink here: restart the scheme's acceleration from
+            # the equations of motion just after it (the next piece's rates), or the old
+            # piece's rate would cost an O(dt) error
+            a = initial_acceleration(problem, q, v, float(np.nextafter(t, np.inf)))
         index += 1
         last = Step(t, q, v, a, step, result.iterations, index)
         if observer is not None:

@@ -50,8 +50,12 @@ class Scheme:
         return cls(am, af, 0.25 * (1.0 - am + af) ** 2, 0.5 - am + af, "generalized_alpha")
 
     def predict(self, q, v, a, h):
-        """Start of Newton: the q_{n+1} of an unchanged acceleration."""
-        return q + h * v + 0.5 * h * h * a
+        """Start of Newton: q_{n+1} of an unchanged velocity.
+
+        Not of an unchanged acceleration: for a mode with omega h >> 1 that start is off by
+        (omega h)^2 / 2 times its amplitude, and Newton can converge to another root of the
+        step equations (a folded belt)."""
+        return q + h * v
 
     def rates(self, q_new, q, v, a, h):
         """a_{n+1} and v_{n+1} that go with a trial q_{n+1}."""
