@@ -570,12 +570,13 @@ def write_report(out, info, moment, load, load_extra, slender, asm, repeats):
         t = a["t"]
         rows.append([a["elements"], a["dofs"], ms(t["skfem_total"]["median"]),
                      ms(t["kernel"]["median"]), ms(t["evaluate"]["median"]), ms(t["lu"]["median"]),
-                     ms(t["iteration"]["median"]),
+                     ms(t["iteration"]["median"]), ms(t["iteration"]["min"]),
                      f"{t['skfem_total']['median'] / t['kernel']['median']:.1f}",
                      f"{t['skfem_total']['median'] / t['evaluate']['median']:.1f}"])
     L_.append(table(["elements", "DOFs", "scikit-fem [ms]", "kernel [ms]",
                      "model evaluate (force+tangent+scatter) [ms]", "LU factorise+solve [ms]",
-                     "fast iteration (evaluate+LU) [ms]", "scikit-fem / kernel",
+                     "fast iteration (evaluate+LU) [ms]", "fast iteration, fastest batch [ms]",
+                     "scikit-fem / kernel",
                      "scikit-fem / evaluate"], rows))
     L_.append("\n### Cost per element [us]\n")
     rows = []
