@@ -26,6 +26,14 @@ class PiecewiseLinear:
             raise ValueError("the times of a piecewise linear function must increase")
         object.__setattr__(self, "times", tuple(t))
         object.__setattr__(self, "values", tuple(y))
+        # the integral at every break, for integral(t) without a loop
+        if t.size > 1:
+            cumulative = np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))))
+        else:
+            cumulative = np.zeros(1)
+        object.__setattr__(self, "_t", t)
+        object.__setattr__(self, "_y", y)
+        object.__setattr__(self, "_cumulative", cumulative)
 
     @classmethod
     def constant(cls, value):
@@ -39,7 +47,7 @@ class PiecewiseLinear:
         return cls((t_start, t_end), (float(initial), float(value)))
 
     def value(self, t):
-        return float(np.interp(t, self.times, self.values))
+        return float(np.interp(t, self._t, self._y))
 
     def rate(self, t):
         times, values = self.times, self.values
@@ -49,11 +57,18 @@ class PiecewiseLinear:
         return (values[k + 1] - values[k]) / (times[k + 1] - times[k])
 
     def integral(self, t):
-        times = np.asarray(self.times)
-        values = np.asarray(self.values)
-        knots = np.concatenate(([0.0], times[(times > 0.0) & (times < t)], [t])) if t > 0 else np.array([0.0, t])
-        y = np.interp(knots, times, values)
-        return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(knots)))
+        return self._antiderivative(t) - self._antiderivative(0.0)
+
+    def _antiderivative(self, t):
+        """Integral from times[0] to t (constant extension on both sides)."""
+        tt, y = self._t, self._y
+        if t <= tt[0]:
+            return y[0] * (t - tt[0])
+        if t >= tt[-1]:
+            return self._cumulative[-1] + y[-1] * (t - tt[-1])
+        k = int(np.searchsorted(tt, t, side="right")) - 1
+        yt = y[k] + (y[k + 1] - y[k]) * (t - tt[k]) / (tt[k + 1] - tt[k])
+        return self._cumulative[k] + 0.5 * (y[k] + yt) * (t - tt[k])
 
     @property
     def is_constant(self):

@@ -1,16 +1,18 @@
 """Fast assembly of the forms that run in every Newton iteration.
 
-The integrals are those of ``forms.py`` (elastic force and tangent of eq 39, material damping),
-evaluated with the same pointwise functions of ``elastica.py``; the difference is that the
-shape functions are tabulated once per mesh as a strain operator B (generalised strain g at
-each quadrature point from the 8 element DOFs) and every integral becomes a batched product
-over elements and quadrature points: f_e = sum_q B^T dw/dg, K_e = sum_q B^T d2w/dg2 B.  This
-avoids scikit-fem's per-basis-function Python loop; ``tests/test_kernels.py`` holds the two
-paths equal to 1e-12.
+The integrals are those of ``forms.py`` (elastic force and tangent of eq 39, material damping).
+The shape functions are tabulated once per mesh as a strain operator B (generalised strain g
+at each quadrature point from the 8 element DOFs), so that every integral is a batched product
+over elements and quadrature points: f_e = sum_q B^T dw/dg, K_e = sum_q B^T d2w/dg2 B.  The
+elastica force and tangent, which run in every Newton iteration, are compiled loops
+(``compiled.py``); damping uses the numpy functions of ``elastica.py``.  This avoids
+scikit-fem's per-basis-function Python loop; ``tests/test_kernels.py`` holds the paths equal
+to 1e-12.
 """
 import numpy as np
 
-from .elastica import damping_density, elastica_density
+from .compiled import elastica_elements
+from .elastica import damping_density
 from .element import hermite_shape
 
 
@@ -24,6 +26,9 @@ class ElementTables:
         s = basis.X[0]
         N, dN, ddN, dddN = hermite_shape(s[None, :], mesh.element_length[:, None])
         self.shape_values = N                             # (4, nel, nq)
+        self.dN = np.ascontiguousarray(np.moveaxis(dN, 0, -1))    # (nel, nq, 4), compiled loops
+        self.ddN = np.ascontiguousarray(np.moveaxis(ddN, 0, -1))
+        self.element_dofs = np.ascontiguousarray(self.dofs.T)     # (nel, 8)
         self.strain_operator = self._operator(dN, ddN)    # g = B q_e: (nel, nq, 4, 8)
         self._strain_operator_T = np.ascontiguousarray(np.swapaxes(self.strain_operator, -1, -2))
         self.shift_operator = self._operator(ddN, dddN)   # (r'', r''') = B' q_e
@@ -76,25 +81,34 @@ class ElementTables:
 
 
 class ElasticKernel:
-    """Elastica force and tangent (eq 39) of a mesh, vectorised."""
+    """Elastica force and tangent (eq 39) of a mesh: compiled loops (``compiled.py``)."""
 
     def __init__(self, tables, section, K0):
         self.tables = tables
         self.EA, self.EI = section.EA, section.EI
         self.K0 = K0                                      # scalar or (nel, nq)
+        shape = tables.weights.shape
+        self._fe = np.zeros((shape[0], 8))
+        self._ke = np.zeros((shape[0], 8, 8))
+
+    def _curvature(self, K0):
+        K0 = self.K0 if K0 is None else K0
+        return np.broadcast_to(np.asarray(K0, dtype=float), self.tables.weights.shape)
 
     def energy(self, q, K0=None):
-        g = self.tables.strain(q)
-        eps = np.sqrt(g[0] ** 2 + g[1] ** 2) - 1.0
-        K = (g[0] * g[3] - g[1] * g[2]) / (g[0] ** 2 + g[1] ** 2) - (self.K0 if K0 is None else K0)
-        return 0.5 * self.tables.integrate(self.EA * eps**2 + self.EI * K**2)
+        """Strain energy W_I of eq 38 [J]."""
+        t = self.tables
+        return elastica_elements(q[t.element_dofs], t.dN, t.ddN, t.weights, self.EA, self.EI,
+                                 np.ascontiguousarray(self._curvature(K0)), False, self._fe,
+                                 self._ke)
 
     def force_and_tangent(self, q, tangent=True, K0=None):
-        """Element force vectors (nel, 8) and tangent matrices (nel, 8, 8) or None."""
-        K0 = self.K0 if K0 is None else K0
-        _, dw, ddw = elastica_density(self.tables.strain(q), self.EA, self.EI, K0)
-        fe = self.tables.integrate_vector(dw)
-        return fe, (self.tables.integrate_matrix(ddw) if tangent else None)
+        """Element force vectors (nel, 8) and tangent matrices (nel, 8, 8) or None; the arrays
+        are reused by the next call."""
+        t = self.tables
+        elastica_elements(q[t.element_dofs], t.dN, t.ddN, t.weights, self.EA, self.EI,
+                          np.ascontiguousarray(self._curvature(K0)), tangent, self._fe, self._ke)
+        return self._fe, (self._ke if tangent else None)
 
 
 class DampingKernel:

@@ -94,4 +94,4 @@ class GaugeSpring:
     def add(self, model, s, acc):
         acc.residual[self.dofs] += self._matrix @ (s.q[self.dofs] - self.anchor)
         if acc.jacobian:
-            acc.add_extra("K", self._positions, self._matrix)
+            acc.add("K", self._positions, self._matrix)

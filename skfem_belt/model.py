@@ -10,13 +10,14 @@ Solvers see only ``evaluate`` on the vector of *free* DOFs: supported DOFs are e
 (their values are prescribed) and every Jacobian is a data vector on one ``Pattern``.  Terms
 that bring DOFs of their own (pulley rotations) append them after the belt DOFs.
 """
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 from skfem import FacetBasis
 
 from . import forms
+from .compiled import scatter_elements
 from .kernels import DampingKernel, ElasticKernel, ElementTables, material_velocity
 from .mesh import DOF_NAMES
 from .pattern import Pattern
@@ -42,31 +43,44 @@ class Support:
             raise ValueError(f"support fix must list DOFs among {DOF_NAMES}, got {self.fix!r}")
 
 
-@dataclass
 class Accumulator:
-    """What the model's pieces add up: a full residual and Jacobian pieces.
+    """What the model's pieces add up: a full residual and the Jacobian's data vectors.
 
-    Belt element matrices (nel, 8, 8) go into ``element_K/C/M``; anything else (pulley
-    couplings, point loads) as (positions on the pattern, values) into ``extra_K/C/M``.
+    The Jacobian is wanted either combined, cK dR/dq + cC dR/dq_t + cM dR/dq_tt in one data
+    vector, or ``separate`` (one vector per kind).  Pieces add to ``target(kind)``, a data
+    vector (with a dump slot at index nnz for entries of fixed DOFs) and the factor that their
+    kind carries; a factor of 0 means the piece is not needed.
     """
 
-    residual: np.ndarray
-    jacobian: bool
-    element_K: np.ndarray = None
-    element_C: np.ndarray = None
-    element_M: np.ndarray = None
-    extra_K: list = field(default_factory=list)
-    extra_C: list = field(default_factory=list)
-    extra_M: list = field(default_factory=list)
+    def __init__(self, n_full, nnz, jacobian, coefficients=(1.0, 0.0, 0.0), separate=False):
+        self.residual = np.zeros(n_full)
+        self.jacobian = jacobian
+        self.nnz = nnz
+        if not jacobian:
+            self.data, self.factor = {}, {"K": 0.0, "C": 0.0, "M": 0.0}
+        elif separate:
+            self.data = {k: np.zeros(nnz + 1) for k in "KCM"}
+            self.factor = {"K": 1.0, "C": 1.0, "M": 1.0}
+        else:
+            shared = np.zeros(nnz + 1)
+            self.data = {k: shared for k in "KCM"}
+            self.factor = dict(zip("KCM", coefficients))
 
-    def add_element(self, kind, matrices, scale=1.0):
-        name = "element_" + kind
-        current = getattr(self, name)
-        term = matrices if scale == 1.0 else scale * matrices
-        setattr(self, name, term if current is None else current + term)
+    def target(self, kind):
+        return self.data.get(kind), self.factor[kind]
 
-    def add_extra(self, kind, positions, values):
-        getattr(self, "extra_" + kind).append((positions, values))
+    def add(self, kind, positions, values):
+        """Add values at pattern positions (arrays of the same shape)."""
+        data, c = self.target(kind)
+        if c != 0.0:
+            data += np.bincount(positions.ravel(), weights=c * np.ravel(values),
+                                minlength=self.nnz + 1)
+
+    def add_data(self, kind, vector, scale=1.0):
+        """Add a matrix given as a data vector on the pattern, times ``scale``."""
+        data, c = self.target(kind)
+        if c * scale != 0.0:
+            data[:self.nnz] += (c * scale) * vector
 
 
 @dataclass
@@ -152,7 +166,7 @@ class BeltModel:
         free = np.setdiff1d(np.arange(self.n_full), self.fixed)
         blocks = [mesh.element_dofs] + [b for term in self.terms for b in term.blocks(self)]
         self.pattern = Pattern(self.n_full, free, blocks)
-        self._element_positions = self.pattern.block_scatter(mesh.element_dofs)
+        self._element_positions = np.ascontiguousarray(self.pattern.block_scatter(mesh.element_dofs))
 
         self._assemble_constant_matrices(transport_form)
         self._load_positions = [self.pattern.block_scatter(self._node_dofs(l.node)[:, None])[0]
@@ -206,28 +220,29 @@ class BeltModel:
             return sp.csr_matrix((elements.ravel(), (rows.ravel(), cols.ravel())),
                                  shape=(self.n_full, self.n_full))
 
-        self.element_mass = local(forms.mass, rhoA=rhoA)
+        mass = local(forms.mass, rhoA=rhoA)
         if transport_form == "eq30":
-            self.element_gyroscopic = local(forms.gyroscopic, rhoA=rhoA)          # G_1
-            self.element_transport = local(forms.transport_stiffness, rhoA=rhoA)  # T_1
+            gyroscopic = local(forms.gyroscopic, rhoA=rhoA)                      # G_1
+            transport = local(forms.transport_stiffness, rhoA=rhoA)              # T_1
             surface_G = surface_T = None
         else:
-            self.element_gyroscopic = 0.5 * local(forms.gyroscopic_eq29, rhoA=rhoA)
-            self.element_transport = local(forms.transport_stiffness_eq29, rhoA=rhoA)
+            gyroscopic = 0.5 * local(forms.gyroscopic_eq29, rhoA=rhoA)
+            transport = local(forms.transport_stiffness_eq29, rhoA=rhoA)
             surface_G = surface_T = None
             if not self.mesh.closed:
                 facets = FacetBasis(self.mesh.skfem_mesh, self.mesh.element)
                 surface_G = 0.5 * forms.gyroscopic_eq29_surface.assemble(facets, rhoA=rhoA)
                 surface_T = forms.transport_stiffness_eq29_surface.assemble(facets, rhoA=rhoA)
-        self.mass_matrix = full(self.element_mass)
-        self.gyroscopic_matrix = full(self.element_gyroscopic)
-        self.transport_matrix = full(self.element_transport)
-        self._surface = None
+        self.mass_matrix = full(mass)
+        self.gyroscopic_matrix = full(gyroscopic)
+        self.transport_matrix = full(transport)
         if surface_G is not None:
-            surface_G, surface_T = self._embed(surface_G), self._embed(surface_T)
-            self.gyroscopic_matrix = self.gyroscopic_matrix + surface_G
-            self.transport_matrix = self.transport_matrix + surface_T
-            self._surface = (self.pattern.data_of(surface_G), self.pattern.data_of(surface_T))
+            self.gyroscopic_matrix = self.gyroscopic_matrix + self._embed(surface_G)
+            self.transport_matrix = self.transport_matrix + self._embed(surface_T)
+        self._mass_data = self.pattern.data_of(self.mass_matrix)
+        self._gyroscopic_data = self.pattern.data_of(self.gyroscopic_matrix)
+        self._transport_data = self.pattern.data_of(self.transport_matrix)
+        self._no_elements = np.zeros((self.mesh.n_elements, 8, 8))
         self.gravity_vector = np.zeros(self.n_full)
         if self.gravity is not None:
             self.gravity_vector[:self.n_belt] = forms.gravity.assemble(
@@ -338,7 +353,7 @@ class BeltModel:
         """
         state = self._state(q, v, a, t, load, v0, speed)
         frozen = self._split_branches(active) if active is not None else {}
-        acc = Accumulator(residual=np.zeros(self.n_full), jacobian=jacobian)
+        acc = Accumulator(self.n_full, self.pattern.nnz, jacobian, coefficients, separate)
         self._add_belt(state, acc)
         for term in self.terms:
             if t is None or not getattr(term, "steady_only", False):
@@ -348,10 +363,8 @@ class BeltModel:
         if not jacobian:
             return R, None
         if separate:
-            return R, {k: self.pattern.matrix(self._data(acc, k)) for k in "KCM"}
-        cK, cC, cM = coefficients
-        data = self._combined_data(acc, cK, cC, cM)
-        return R, self.pattern.matrix(data)
+            return R, {k: self.pattern.matrix(acc.data[k][:-1]) for k in "KCM"}
+        return R, self.pattern.matrix(acc.data["K"][:-1])
 
     def residual(self, q, v=None, a=None, t=None, **kwargs):
         return self.evaluate(q, v, a, t, jacobian=False, **kwargs)[0]
@@ -410,42 +423,31 @@ class BeltModel:
             return self.stationary_branches(z, previous=previous, **kwargs)
         return equations, branches
 
-    def _data(self, acc, kind):
-        elements = getattr(acc, "element_" + kind)
-        data = (self.pattern.scatter(self._element_positions, elements) if elements is not None
-                else np.zeros(self.pattern.nnz))
-        for positions, values in getattr(acc, "extra_" + kind):
-            data += self.pattern.scatter(positions, values)
-        return data
-
-    def _combined_data(self, acc, cK, cC, cM):
-        elements = None
-        for kind, c in (("K", cK), ("C", cC), ("M", cM)):
-            e = getattr(acc, "element_" + kind)
-            if c != 0.0 and e is not None:
-                elements = c * e if elements is None else elements + c * e
-        data = (self.pattern.scatter(self._element_positions, elements) if elements is not None
-                else np.zeros(self.pattern.nnz))
-        for kind, c in (("K", cK), ("C", cC), ("M", cM)):
-            if c != 0.0:
-                for positions, values in getattr(acc, "extra_" + kind):
-                    data += self.pattern.scatter(positions, c * values)
-        return data
-
     def _add_belt(self, s, acc):
         R = acc.residual
         q = s.q[:self.n_belt]
         # inertia and transport, eq 30 (+ dv0/dt G_1 q for a time-dependent speed)
         R += self.mass_matrix @ s.a
+        acc.add_data("M", self._mass_data)
         if s.v0 != 0.0 or s.dv0 != 0.0:
             R += 2.0 * s.v0 * (self.gyroscopic_matrix @ s.v)
             R += s.v0**2 * (self.transport_matrix @ s.q) + s.dv0 * (self.gyroscopic_matrix @ s.q)
+            acc.add_data("C", self._gyroscopic_data, 2.0 * s.v0)
+            acc.add_data("K", self._transport_data, s.v0**2)
+            acc.add_data("K", self._gyroscopic_data, s.dv0)
         # elastic forces, eq 39
         fe, Ke = self._elastic(q, acc.jacobian, self.curvature_factor(s.t))
-        R[:self.n_belt] += self.tables.gather(fe, self.n_belt)
+        data, c = acc.target("K")
+        jac = acc.jacobian and Ke is not None
+        scatter_elements(self.tables.element_dofs, np.ascontiguousarray(fe), R,
+                         self._element_positions, np.ascontiguousarray(Ke) if jac else self._no_elements,
+                         data if jac else self._no_elements[0, 0], c, jac)
         if self.damping is not None:
             fd, Kd, Cd = self._damping(q, s.v[:self.n_belt], s.v0, acc.jacobian)
             R[:self.n_belt] += self.tables.gather(fd, self.n_belt)
+            if acc.jacobian:
+                acc.add("K", self._element_positions, Kd)
+                acc.add("C", self._element_positions, Cd)
         # external loads
         R -= s.load * self.gravity_vector
         for load, positions in zip(self.loads, self._load_positions):
@@ -453,24 +455,7 @@ class BeltModel:
             f, df = load.generalised_force(s.q[dofs[2:]], self.reference[dofs[2:]])
             R[dofs] -= s.load * f
             if acc.jacobian:
-                acc.add_extra("K", positions, -s.load * df)
-        if not acc.jacobian:
-            return
-        acc.add_element("K", Ke)
-        acc.add_element("M", self.element_mass)
-        if self.damping is not None:
-            acc.add_element("K", Kd)
-            acc.add_element("C", Cd)
-        if s.v0 != 0.0 or s.dv0 != 0.0:
-            acc.add_element("C", self.element_gyroscopic, 2.0 * s.v0)
-            acc.add_element("K", self.element_transport, s.v0**2)
-            if s.dv0 != 0.0:
-                acc.add_element("K", self.element_gyroscopic, s.dv0)
-            if self._surface is not None:
-                surface_G, surface_T = self._surface
-                everywhere = np.arange(self.pattern.nnz)
-                acc.add_extra("C", everywhere, 2.0 * s.v0 * surface_G)
-                acc.add_extra("K", everywhere, s.v0**2 * surface_T + s.dv0 * surface_G)
+                acc.add("K", positions, -s.load * df)
 
     def _elastic(self, q, jacobian, factor=1.0):
         K0 = self.K0 if factor == 1.0 else factor * self.K0

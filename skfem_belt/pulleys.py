@@ -161,8 +161,8 @@ class Pulleys:
         load, dload = self._load(s.t, omega, s.speed)
         acc.residual[dofs] += inertia * s.a[dofs] + damping * omega + load
         if acc.jacobian:
-            acc.add_extra("M", self._positions, inertia)
-            acc.add_extra("C", self._positions, damping + dload)
+            acc.add("M", self._positions, inertia)
+            acc.add("C", self._positions, damping + dload)
 
     def _load(self, t, omega, speed=1.0):
         """Opposing load torques of the free pulleys and their derivative by omega.

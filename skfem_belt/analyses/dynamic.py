@@ -59,6 +59,7 @@ class Recorder:
     def __init__(self, out, scene, model):
         self.out, self.model = out, model
         self.every = scene["analysis"]["output_every"]
+        self.history_every = scene["analysis"]["history_every"]
         self.points = scene["output"]["vtu_points_per_element"]
         self.probes = [(p["name"], self._probe_x(p, model), p["quantities"])
                        for p in scene["probe"]]
@@ -66,6 +67,7 @@ class Recorder:
         self.frames.mkdir(exist_ok=True)
         self.series = PvdSeries(out / "belt.pvd")
         self.history = None
+        self.last_row = None
         self.steps = 0
         self.iterations = 0
 
@@ -95,15 +97,27 @@ class Recorder:
         return row
 
     def __call__(self, step):
-        q_full = self.model.expand(step.q)
-        v_full = self.model.expand_rate(step.v)
-        row = self.row(step.t, q_full, v_full, step.h, step.iterations)
-        if self.history is None:
-            self.history = CsvAppender(self.out / "history.csv", row)
-        self.history.append(row)
         self.steps = step.index
         self.iterations += step.iterations
-        if step.index % self.every == 0 or step.h == 0.0:
+        self._record(step, step.index % self.history_every == 0, step.index % self.every == 0)
+
+    def finish(self, step):
+        """The last state goes into history.csv and the .pvd series if it is not there yet."""
+        self._record(step, self.last_row != step.t,
+                     bool(self.series.frames) and self.series.frames[-1][0] != step.t)
+
+    def _record(self, step, history, frame):
+        if not (history or frame):
+            return
+        q_full = self.model.expand(step.q)
+        v_full = self.model.expand_rate(step.v)
+        if history:
+            row = self.row(step.t, q_full, v_full, step.h, step.iterations)
+            if self.history is None:
+                self.history = CsvAppender(self.out / "history.csv", row)
+            self.history.append(row)
+            self.last_row = step.t
+        if frame:
             self.frame(step.t, q_full, v_full)
 
     def frame(self, t, q_full, v_full):
@@ -141,12 +155,12 @@ def run_dynamic(scene, model, out=None, progress=None):
         failure = str(err)
         last = err.last if err.last is not None else last
     finally:
+        if last is not None:
+            recorder.finish(last)
         recorder.close()
     if last is None:                                   # the initial state could not be found
         last = _Start(model.initial(), np.zeros(model.n))
     q_full, v_full = model.expand(last.q), model.expand_rate(last.v)
-    if recorder.series.frames and recorder.series.frames[-1][0] != last.t:
-        recorder.frame(last.t, q_full, v_full)
     summary.update({"converged": failure is None, "t": last.t, "steps": recorder.steps,
                     "newton_iterations": recorder.iterations, "wall_time_s": clock.elapsed})
     if failure:

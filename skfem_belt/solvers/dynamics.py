@@ -62,10 +62,12 @@ def initial_acceleration(problem, q, v, t):
 
 
 def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettings(),
-              observer=None, a0=None, stops=(), progress=None, progress_every=2.0):
+              observer=None, a0=None, stops=(), save_at=(), progress=None, progress_every=2.0):
     """Integrate from t0 to t_end; calls ``observer(step)`` after each accepted step.
 
-    ``stops`` are times the steps must land on (kinks of prescribed functions).  Raises a
+    ``stops`` are kinks of prescribed functions: the steps land on them and the scheme's
+    acceleration restarts there.  ``save_at`` are further times to land on (outputs at fixed
+    times), without a restart.  Raises a
     ``SolverError`` whose ``last`` is the last accepted ``Step`` if the step size would have to
     fall below ``control.dt_min``.  Returns the final ``Step``.
     """
@@ -78,7 +80,8 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
     t, h, streak, index = t0, control.dt, 0, 0
     factors = None                      # (step size, LU) kept for settings.reuse
     active = None                       # branches of the last step (piecewise-smooth problems)
-    stops = sorted(s for s in stops if t0 < s < t_end) + [t_end]
+    kinks = set(s for s in stops if t0 < s < t_end)
+    stops = sorted(kinks | set(s for s in save_at if t0 < s < t_end)) + [t_end]
     last = Step(t, q, v, a, 0.0, 0, 0)
     wall, reported = time.perf_counter(), time.perf_counter()
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
@@ -100,7 +103,7 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
         v_new, a_new = scheme.rates(q_new, q, v, a, step)
         landed = step == next_stop - t
         t, q, v, a = (next_stop if landed else t + step), q_new, v_new, a_new
-        if landed and t < t_end:
+        if landed and next_stop in kinks:
             # a prescribed function has a kink here: restart the scheme's acceleration from
             # the equations of motion just after it (the next piece's rates), or the old
             # piece's rate would cost an O(dt) error

@@ -21,7 +21,8 @@ Three refinements over the textbook iteration:
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse.linalg as spla
+
+from .linear import SingularMatrix, solver_for
 
 
 class SolverError(RuntimeError):
@@ -34,11 +35,12 @@ class SolverError(RuntimeError):
 
 @dataclass(frozen=True)
 class NewtonSettings:
-    """Convergence: the last update is negligible, max |dx_i| / scale_i <= ``tol``.
+    """Convergence: the error left in the unknowns, max |dx_i| / scale_i, is below ``tol``.
 
-    With the consistent tangent Newton converges quadratically, so the update of a step
-    bounds the error of the iterate it started from, and the new iterate is far more accurate
-    still.  A residual test would need a force scale that survives round-off in the inertia
+    The error left after an update is estimated from the last two updates (see ``_newton``):
+    with the consistent tangent Newton converges quadratically, so once it contracts an
+    update bounds the error of the iterate it started from, and the new iterate is far more
+    accurate still.  A residual test would need a force scale that survives round-off in the inertia
     terms (they grow like 1/dt^2), which the update test does not.  A start that is already
     in equilibrium (max |R| <= ``residual_tol`` times the caller's force scale) returns at once.
     """
@@ -74,14 +76,28 @@ class NewtonResult:
     law_residual: float = 0.0  # max |R| of the law itself at x when not settled
 
 
+_SOLVERS = {}
+
+
 def factorize(J):
-    """Sparse LU factors of J, or a SolverError that says the matrix is singular."""
+    """LU factors of the CSR matrix J (an object with ``solve``), or a SolverError that says
+    the matrix is singular.  The solver is chosen once per sparsity pattern
+    (``linear.solver_for``: a bordered band where the pattern allows, else SuperLU)."""
+    key = (J.shape, J.nnz, J.indptr.ctypes.data, J.indices.ctypes.data)
+    cached = _SOLVERS.get(key)
+    if cached is None or not (np.array_equal(cached[0], J.indptr)
+                              and np.array_equal(cached[1], J.indices)):
+        if len(_SOLVERS) > 32:
+            _SOLVERS.clear()
+        cached = _SOLVERS[key] = (J.indptr.copy(), J.indices.copy(),
+                                  solver_for(J.indptr, J.indices, J.shape[0]))
+    solver = cached[2]
     try:
-        lu = spla.splu(J.tocsc())
-    except RuntimeError as err:                                   # "Factor is exactly singular"
+        factors = solver.factor(J.data)
+    except SingularMatrix as err:
         raise SolverError(f"the tangent matrix is singular ({err}): is the belt held against "
                           "rigid-body motion, and is the state not at a critical point?") from None
-    return lu
+    return factors
 
 
 def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0, lu=None,
@@ -184,7 +200,10 @@ def _newton(evaluate, x0, settings, scale, force_scale, lu):
                                 jacobians=jacobians)
         x += dx
         size = float(np.max(np.abs(dx) / scale, initial=0.0))
-        if size <= settings.tol:
+        # the error left after this update: with contraction rate rho = size / previous it is
+        # about size rho / (1 - rho) (quadratic convergence: rho -> 0; a chord: rho constant)
+        rate = size / previous if previous else 1.0
+        if size <= settings.tol or (rate < 0.5 and size * rate / (1.0 - rate) <= settings.tol):
             return NewtonResult(x, True, k, r, lu=lu, jacobians=jacobians)
         slow = previous is not None and size > settings.refresh_ratio * previous
         refresh = jacobians < settings.max_jacobians and (not settings.reuse or slow)

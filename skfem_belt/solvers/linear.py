@@ -1,0 +1,130 @@
+"""Linear solves for a fixed sparsity pattern: a band plus a dense border.
+
+A belt's Jacobian couples each node with its neighbours only, so after a reverse
+Cuthill-McKee ordering it is a band a few nodes wide (a closed loop too); the few unknowns
+coupled to many others (a free pulley's angle) form a border.  Factorising the band with
+LAPACK (gbtrf) and the border by its Schur complement costs a fraction of a general sparse LU,
+whose ordering and symbolic analysis would be redone at every call.  Everything here is
+derived from the pattern alone; a pattern that is not narrow falls back to SuperLU.
+"""
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.linalg.lapack import dgbtrf, dgbtrs
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+
+class SingularMatrix(RuntimeError):
+    pass
+
+
+class BandedBordered:
+    """Solver for CSR matrices on one pattern (``indptr``, ``indices``, size n)."""
+
+    def __init__(self, indptr, indices, n, max_border=8):
+        indptr, indices = np.asarray(indptr), np.asarray(indices)
+        rows = np.repeat(np.arange(n), np.diff(indptr))
+        degree = np.bincount(rows, minlength=n) + np.bincount(indices, minlength=n)
+        typical = np.median(degree)
+        border = np.flatnonzero(degree > 6 * typical)
+        if border.size > max_border:
+            border = border[np.argsort(degree[border])[::-1][:max_border]]
+        inner = np.setdiff1d(np.arange(n), border)
+        local = np.full(n, -1)
+        local[inner] = np.arange(inner.size)
+        keep = (local[rows] >= 0) & (local[indices] >= 0)
+        graph = sp.csr_matrix((np.ones(keep.sum()), (local[rows[keep]], local[indices[keep]])),
+                              shape=(inner.size, inner.size))
+        order = reverse_cuthill_mckee(graph, symmetric_mode=False)
+        position = np.empty(inner.size, dtype=np.int64)
+        position[order] = np.arange(inner.size)
+        band = np.full(n, -1)
+        band[inner] = position[local[inner]]                 # band index of each unknown
+        self.n, self.border, self.inner_order = n, border, inner[order]
+        br, bc = band[rows], band[indices]
+        in_band = (br >= 0) & (bc >= 0)
+        offset = br[in_band] - bc[in_band]
+        self.kl = int(max(offset.max(initial=0), 0))
+        self.ku = int(max((-offset).max(initial=0), 0))
+        self.usable = (self.kl + self.ku) < 0.25 * max(inner.size, 1) and inner.size > 0
+        m = border.size
+        border_index = np.full(n, -1)
+        border_index[border] = np.arange(m)
+        # where each stored entry goes: the band (LAPACK storage), B, C or D
+        self._band = np.flatnonzero(in_band)
+        width = 2 * self.kl + self.ku + 1
+        self._band_flat = ((self.kl + self.ku + br[in_band] - bc[in_band]) * inner.size
+                           + bc[in_band])
+        self._band_shape = (width, inner.size)
+        right = (br >= 0) & (bc < 0)
+        self._B = np.flatnonzero(right)
+        self._B_flat = br[right] * m + border_index[indices[right]]
+        below = (br < 0) & (bc >= 0)
+        self._C = np.flatnonzero(below)
+        self._C_flat = border_index[rows[below]] * inner.size + bc[below]
+        corner = (br < 0) & (bc < 0)
+        self._D = np.flatnonzero(corner)
+        self._D_flat = border_index[rows[corner]] * m + border_index[indices[corner]]
+        self.m = m
+
+    def factor(self, data):
+        return _Factors(self, data)
+
+
+class _Factors:
+    def __init__(self, solver, data):
+        self.s = s = solver
+        ab = np.zeros(s._band_shape)
+        ab.ravel()[s._band_flat] = data[s._band]
+        self.lu, self.piv, info = dgbtrf(ab, s.kl, s.ku, overwrite_ab=True)
+        if info != 0:
+            raise SingularMatrix(f"band factorisation failed (info {info})")
+        if s.m:
+            ni = s._band_shape[1]
+            B = np.zeros((ni, s.m))
+            B.ravel()[s._B_flat] = data[s._B]
+            C = np.zeros((s.m, ni))
+            C.ravel()[s._C_flat] = data[s._C]
+            D = np.zeros((s.m, s.m))
+            D.ravel()[s._D_flat] = data[s._D]
+            self.Z = self._band_solve(B)
+            self.C = C
+            schur = D - C @ self.Z
+            try:
+                self.schur_inverse = np.linalg.inv(schur)       # a few unknowns at most
+            except np.linalg.LinAlgError:
+                raise SingularMatrix("the border's Schur complement is singular") from None
+
+    def _band_solve(self, rhs):
+        x, info = dgbtrs(self.lu, self.s.kl, self.s.ku, rhs, self.piv)
+        return x
+
+    def solve(self, b):
+        s = self.s
+        y = self._band_solve(b[s.inner_order])
+        x = np.empty(s.n)
+        if s.m:
+            xb = self.schur_inverse @ (b[s.border] - self.C @ y)
+            y = y - self.Z @ xb
+            x[s.border] = xb
+        x[s.inner_order] = y
+        return x
+
+
+class SuperLU:
+    """General sparse LU (scipy's SuperLU), for patterns without a narrow band."""
+
+    def __init__(self, indptr, indices, n):
+        self.indptr, self.indices, self.n = indptr, indices, n
+
+    def factor(self, data):
+        J = sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+        try:
+            return spla.splu(J.tocsc())
+        except RuntimeError as err:                       # "Factor is exactly singular"
+            raise SingularMatrix(str(err)) from None
+
+
+def solver_for(indptr, indices, n):
+    banded = BandedBordered(indptr, indices, n)
+    return banded if banded.usable else SuperLU(indptr, indices, n)
