@@ -189,7 +189,7 @@ def build_model(scene, **options):
             c = data["contact"]
             if not (section.width > 0 and section.thickness > 0):
                 raise SceneError("[contact] needs belt.width and belt.thickness")
-            terms.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"]))
+            terms.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"], c["friction"]))
             if mesh.closed and not supports:
                 terms.append(GaugeSpring(_gauge_node(mesh, regions), 1e-2 * section.EA / mesh.length))
     model = BeltModel(mesh, section, mesh.nodal_values(path), K0=K0, supports=supports,

@@ -120,17 +120,22 @@ def _G(t0, t1, stretch, z0, z1, out):
 
 
 @njit(cache=True)
-def roll_contact(point, pulley, frozen, shapes, dofs, q, v, center, center_velocity, omega,
-                 radius, slot, area, half_thickness, c_c, c_cT, mu, v0, element,
+def roll_contact(point, pulley, frozen, direction, shapes, dofs, q, v, center, center_velocity,
+                 omega, radius, slot, area, half_thickness, c_c, c_cT, mu, v0, vector_law, element,
                  residual, pulley_dof, assemble, jacobian, element_positions,
                  coupled_positions, dataK, cK, dataC, cC, out):
     """Roll contact of eqs 40-49 for the pairs (point[i], pulley[i]).
 
-    frozen[i] is the branch to evaluate on (OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD) or -1 for
-    the law itself.  With ``assemble`` the forces go into ``residual`` (belt DOFs and the
+    ``vector_law``: friction from the whole relative velocity v_roll - v_c as eq 49 is
+    written (slip is SLIP_FORWARD, along it); otherwise from its tangential part (slip
+    forwards or backwards along t_roll).  frozen[i] is the branch to evaluate on (OFF, STICK,
+    SLIP_FORWARD, SLIP_BACKWARD) or -1 for the law itself; a frozen vector slip acts along the
+    unit vector direction[i] (mu fN dv / |dv| is singular at dv = 0, so its direction is held
+    in a pass and updated between passes like the branches).  With ``assemble`` the forces go into ``residual`` (belt DOFs and the
     pulley angle ``pulley_dof``, -1 for a driven pulley) and, with ``jacobian``, cK K into
     dataK and cC C into dataC (positions per element, or with the pulley DOF per free-pulley
-    slot).  out[i] = (in contact, branch by the law, F_x, F_y, f_T, slip rate, d x F, gap).
+    slot).  out[i] = (in contact, branch by the law, F_x, F_y, f_T (along t_roll), tangential
+    slip rate, d x F, gap, the slip speed the law compares with its bound, friction power).
     """
     A = np.zeros((3, 2, 2))           # dp_c/dq = sum_a S_a (x) A_a
     X = np.zeros((3, 2, 2))           # dF/dq  = sum_b S_b (x) X_b
@@ -146,7 +151,7 @@ def roll_contact(point, pulley, frozen, shapes, dofs, q, v, center, center_veloc
     Jv1 = np.zeros((2, 2))
     for i in range(point.size):
         pt, pl = point[i], pulley[i]
-        for col in range(8):
+        for col in range(out.shape[1]):
             out[i, col] = 0.0
         r0 = r1 = a0 = a1 = b0 = b1 = u0 = u1 = w0 = w1 = 0.0
         for k in range(4):
@@ -192,19 +197,39 @@ def roll_contact(point, pulley, frozen, shapes, dofs, q, v, center, center_veloc
         rel0 = center_velocity[pl, 0] - vc0
         rel1 = center_velocity[pl, 1] - vc1
         rate = rel0 * tr0 + rel1 * tr1 + R * omega[pl]              # tangential slip rate
-        law_slip = c_cT * ar * abs(rate) > mu * fN
-        law_sign = 1.0 if rate >= 0.0 else -1.0
+        dv0 = rel0 + R * omega[pl] * tr0                            # v_roll - v_c (eq 47-48)
+        dv1 = rel1 + R * omega[pl] * tr1
+        speed = np.sqrt(dv0 * dv0 + dv1 * dv1) if vector_law else abs(rate)
+        law_slip = c_cT * ar * speed > mu * fN
+        law_sign = 1.0 if (vector_law or rate >= 0.0) else -1.0
         out[i, 1] = (SLIP_FORWARD if law_sign > 0 else SLIP_BACKWARD) if law_slip else STICK
         if branch_frozen < 0:
             slip, sign = law_slip, law_sign
         else:
             slip = branch_frozen >= SLIP_FORWARD
             sign = -1.0 if branch_frozen == SLIP_BACKWARD else 1.0
-        fT = mu * fN * sign if slip else c_cT * ar * rate           # eq 49
-        F0 = fN * nr0 + fT * tr0
-        F1 = fN * nr1 + fT * tr1
+
+        held = vector_law and slip and branch_frozen >= 0
+        if held:                                                    # eq 49, held direction
+            FT0, FT1 = mu * fN * direction[i, 0], mu * fN * direction[i, 1]
+            fT = FT0 * tr0 + FT1 * tr1
+            power = FT0 * dv0 + FT1 * dv1
+        elif vector_law:                                            # eq 49 as written
+            scale = mu * fN / max(speed, 1e-300) if slip else c_cT * ar
+            FT0, FT1 = scale * dv0, scale * dv1
+            fT = FT0 * tr0 + FT1 * tr1
+            power = scale * speed * speed
+        else:                                                       # eq 49 along t_roll
+            fT = mu * fN * sign if slip else c_cT * ar * rate
+            FT0, FT1 = fT * tr0, fT * tr1
+            power = fT * rate
+        F0 = fN * nr0 + FT0
+        F1 = fN * nr1 + FT1
         moment = d0 * F1 - d1 * F0
         out[i, 2], out[i, 3], out[i, 4], out[i, 5], out[i, 6] = F0, F1, fT, rate, moment
+        out[i, 8], out[i, 9] = speed, power
+        if speed > 0.0:
+            out[i, 10], out[i, 11] = dv0 / speed, dv1 / speed
         if not assemble:
             continue
         e = element[pt]
@@ -230,13 +255,48 @@ def roll_contact(point, pulley, frozen, shapes, dofs, q, v, center, center_veloc
         slip_n = mu * sign * c_c * ar if slip else 0.0
         dfd0 = creep * (dt00 * rel0 + dt10 * rel1) - slip_n * nr0
         dfd1 = creep * (dt01 * rel0 + dt11 * rel1) - slip_n * nr1
-        Fd[0, 0] = k_n * (-nr0 * nr0 + g_rho * pp00) + tr0 * dfd0 + fT * dt00
-        Fd[0, 1] = k_n * (-nr0 * nr1 + g_rho * pp01) + tr0 * dfd1 + fT * dt01
-        Fd[1, 0] = k_n * (-nr1 * nr0 + g_rho * pp01) + tr1 * dfd0 + fT * dt10
-        Fd[1, 1] = k_n * (-nr1 * nr1 + g_rho * pp11) + tr1 * dfd1 + fT * dt11
-        Fv[0, 0], Fv[0, 1] = -creep * tr0 * tr0, -creep * tr0 * tr1
-        Fv[1, 0], Fv[1, 1] = -creep * tr1 * tr0, -creep * tr1 * tr1
-        Fw0, Fw1 = creep * R * tr0, creep * R * tr1
+        Fd[0, 0] = k_n * (-nr0 * nr0 + g_rho * pp00)
+        Fd[0, 1] = k_n * (-nr0 * nr1 + g_rho * pp01)
+        Fd[1, 0] = k_n * (-nr1 * nr0 + g_rho * pp01)
+        Fd[1, 1] = k_n * (-nr1 * nr1 + g_rho * pp11)
+        if held:
+            # F_T = mu fN e with e held: only fN varies
+            sn = mu * c_c * ar
+            Fd[0, 0] -= sn * direction[i, 0] * nr0
+            Fd[0, 1] -= sn * direction[i, 0] * nr1
+            Fd[1, 0] -= sn * direction[i, 1] * nr0
+            Fd[1, 1] -= sn * direction[i, 1] * nr1
+            Fv[0, 0] = Fv[0, 1] = Fv[1, 0] = Fv[1, 1] = 0.0
+            Fw0 = Fw1 = 0.0
+        elif vector_law:
+            # F_T = c dv (stick) or mu fN e (slip), dv = v_roll - v_c, e = dv / |dv|:
+            # dF_T/d(dv) = c I or mu fN (I - e e^T) / |dv|; d(dv)/dd = R omega dt_roll/dd
+            if slip:
+                e0, e1 = dv0 / speed, dv1 / speed
+                h = mu * fN / speed
+                E00, E01, E11 = h * (1.0 - e0 * e0), -h * e0 * e1, h * (1.0 - e1 * e1)
+                sn = mu * c_c * ar                                   # -d(mu fN)/d(gap)
+                Fd[0, 0] -= sn * e0 * nr0
+                Fd[0, 1] -= sn * e0 * nr1
+                Fd[1, 0] -= sn * e1 * nr0
+                Fd[1, 1] -= sn * e1 * nr1
+            else:
+                E00, E01, E11 = c_cT * ar, 0.0, c_cT * ar
+            Rw = R * omega[pl]
+            Fd[0, 0] += Rw * (E00 * dt00 + E01 * dt10)
+            Fd[0, 1] += Rw * (E00 * dt01 + E01 * dt11)
+            Fd[1, 0] += Rw * (E01 * dt00 + E11 * dt10)
+            Fd[1, 1] += Rw * (E01 * dt01 + E11 * dt11)
+            Fv[0, 0], Fv[0, 1], Fv[1, 0], Fv[1, 1] = -E00, -E01, -E01, -E11
+            Fw0, Fw1 = R * (E00 * tr0 + E01 * tr1), R * (E01 * tr0 + E11 * tr1)
+        else:
+            Fd[0, 0] += tr0 * dfd0 + fT * dt00
+            Fd[0, 1] += tr0 * dfd1 + fT * dt01
+            Fd[1, 0] += tr1 * dfd0 + fT * dt10
+            Fd[1, 1] += tr1 * dfd1 + fT * dt11
+            Fv[0, 0], Fv[0, 1] = -creep * tr0 * tr0, -creep * tr0 * tr1
+            Fv[1, 0], Fv[1, 1] = -creep * tr1 * tr0, -creep * tr1 * tr1
+            Fw0, Fw1 = creep * R * tr0, creep * R * tr1
         # operators: A (dp_c/dq), X (dF/dq = Fd A + Fv Jv), Y (dF/dq_t = Fv A)
         A[:, :, :] = 0.0
         A[0, 0, 0] = A[0, 1, 1] = 1.0

@@ -8,32 +8,35 @@ d = p_c - m, rho = |d|, n_roll = d / rho, t_roll = n_roll^perp:
     gap        g = rho - R                                          (eq 41)
     normal     F_N = -c_c g A_c n_roll  if g < 0, A_c = W L / 2     (eqs 42-44)
     velocities v_c = p_c_t + v0 p_c'  (eq 48),   v_roll = m_t + R omega t_roll  (eq 47)
-    slip rate  s = (v_roll - v_c) . t_roll
-    friction   F_T = c_cT A_c s t_roll  while |F_T| <= mu |F_N|,
-               F_T = mu |F_N| sign(s) t_roll  otherwise                           (eq 49)
+    friction   F_T = c_cT A_c (v_roll - v_c)  while |F_T| <= mu |F_N|,
+               F_T = mu |F_N| (v_roll - v_c) / |v_roll - v_c|  otherwise          (eq 49)
 
 F = F_N + F_T acts on the belt at p_c (generalised force F . dp_c/dq); -F acts on the pulley
 at the same point, so the belt's torque on the pulley is -(p_c - m) x F.  The pulley centre
 velocity m_t enters v_roll because the paper's driving pulley is shifted.
 
-Reading of eq 49: the paper writes the friction force along the vector v_roll - v_c and calls
-it tangential; v_roll is tangential (eq 47), and the normal part of v_roll - v_c is the rate
-of penetration, which the normal law (eq 43) already answers.  Taking the whole vector would
-let a belt that is merely pressed into a pulley (the driver's shift) "slip" in the normal
-direction at the full Coulomb bound.  So the law here is eq 49 for the tangential relative
-velocity s: stick is creep c_cT A_c s, slip is the Coulomb bound mu |F_N|.
+``friction = "vector"`` (the default) is eq 49 as written: the whole relative velocity, whose
+normal part (the rate of penetration) the friction law then damps too, up to the Coulomb
+bound.  ``friction = "tangential"`` takes only the tangential slip rate
+s = (v_roll - v_c) . t_roll, F_T = sat(c_cT A_c s, mu |F_N|) t_roll: then nothing damps the
+contact's normal vibration (about sqrt(c_c A_c / (rho A L / 2)) = 3000 rad/s for the paper's
+belt), which a time step has to resolve.
 
 Switches: the law is continuous (F_N -> 0 as g -> 0, the stick and slip branches meet where
 c_cT |v_roll - v_c| = mu |F_N|) but its derivative jumps at contact/no-contact and at
 stick/slip, and the stick branch is very stiff (c_cT A_c against the inertia of a point),
 so a point at a switch can make Newton cycle.  The term therefore names the branch of every
-(point, pulley) pair (``branches``: 0 off, 1 stick, 2 / 3 slip forwards / backwards) and
-evaluates the law on frozen
-branches when asked (``state.active``), each branch extended smoothly past its switch; the
-solver re-checks the branches after convergence and solves again if they changed (see
-``solvers.newton``), so the converged state satisfies the law as written.  Candidates: only
-pulleys whose centre lies within R + H + margin of a point are checked (a k-d tree over
-pulley centres, kept while nothing moved more than a quarter of the margin).
+(point, pulley) pair (``branches``: 0 off, 1 stick, 2 / 3 slip (forwards / backwards for the
+tangential law)) and evaluates the law on frozen branches when asked (``state.active``),
+each branch extended smoothly past its switch; the solver re-checks the branches after
+convergence and solves again if they changed (see ``solvers.newton``), so the converged
+state satisfies the law as written.  A slipping point of the vector law keeps the direction
+of its slip within a pass (mu |F_N| (v_roll - v_c) / |v_roll - v_c| is singular where the
+relative velocity vanishes, which Newton's iterates may cross); the direction is part of its
+branch, updated between passes (and a slip that turned by more than 90 degrees sticks).  Candidates: only pulleys whose centre lies within
+R + H + margin of a point are checked (a k-d tree over pulley centres, kept while nothing
+moved more than a quarter of the margin).  The loops themselves are compiled
+(``compiled.roll_contact``).
 """
 import numpy as np
 from scipy.spatial import cKDTree
@@ -42,7 +45,7 @@ from . import compiled
 from .element import hermite_shape
 
 # columns of the per-pair output of ``compiled.roll_contact``
-_ON, _BRANCH, _FX, _FY, _FT, _RATE, _MOMENT, _GAP = range(8)
+_ON, _BRANCH, _FX, _FY, _FT, _RATE, _MOMENT, _GAP, _SPEED, _POWER, _EX, _EY = range(12)
 
 
 def _perp(a):
@@ -61,9 +64,12 @@ class RollContact:
     OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD = (compiled.OFF, compiled.STICK,
                                                compiled.SLIP_FORWARD, compiled.SLIP_BACKWARD)
 
-    def __init__(self, pulleys, c_c, c_cT, mu, margin=None, hysteresis=1e-3):
+    def __init__(self, pulleys, c_c, c_cT, mu, friction="vector", margin=None, hysteresis=1e-3):
         if not (c_c > 0 and c_cT >= 0 and mu >= 0 and 0 <= hysteresis < 1):
             raise ValueError("contact needs c_c > 0, c_cT >= 0, mu >= 0, 0 <= hysteresis < 1")
+        if friction not in ("vector", "tangential"):
+            raise ValueError(f"friction must be 'vector' or 'tangential', got {friction!r}")
+        self.vector_law = friction == "vector"
         self.pulleys = pulleys
         self.c_c, self.c_cT, self.mu = float(c_c), float(c_cT), float(mu)
         self.margin = margin
@@ -93,8 +99,13 @@ class RollContact:
         self.margin = self.margin if self.margin is not None else section.thickness + h.max()
         self._element_positions = model._element_positions
         self.n_pulleys = len(self.pulleys.pulleys)
-        self.n_branches = len(self.element) * self.n_pulleys
+        self.n_pairs = len(self.element) * self.n_pulleys
+        # per (point, pulley) pair its branch, and for slip its direction (e_x, e_y)
+        self.n_branches = 3 * self.n_pairs
         self._verlet = None
+        self._position_dofs = mesh.nodal_dofs[:2].ravel()
+        self._slope_dofs = mesh.nodal_dofs[2:].ravel()
+        self._h_max = float(h.max())
         self._slot = np.full(self.n_pulleys, -1)
         self._slot[list(self.pulleys.free)] = np.arange(self.pulleys.n_dofs)
         blocks = self.blocks(model)
@@ -112,13 +123,17 @@ class RollContact:
     # --- geometry ---------------------------------------------------------------------------
     def _candidates(self, q_full, state):
         """(point, pulley) index pairs whose distance allows contact (a Verlet list: kept while
-        no point moved more than a quarter of the margin and the pulleys did not move)."""
+        the pulleys did not move and no belt DOF moved enough to carry a point a quarter of
+        the margin: positions by their change, slopes times the element length)."""
+        cached = self._verlet
+        if cached is not None and np.array_equal(cached[0], state.center):
+            change = np.abs(q_full[:self.n_belt] - cached[1])
+            reach = max(change[self._position_dofs].max(initial=0.0),
+                        self._h_max * change[self._slope_dofs].max(initial=0.0))
+            if 1.5 * reach < 0.25 * self.margin:
+                return cached[2], cached[3]
         local = q_full[self.dofs].reshape(-1, 4, 2)
         centreline = np.einsum("pk,pkc->pc", self.shapes[:, 0], local)
-        cached = self._verlet
-        if (cached is not None and np.array_equal(cached[0], state.center)
-                and np.max(np.abs(centreline - cached[1]), initial=0.0) < 0.25 * self.margin):
-            return cached[2], cached[3]
         margin = 1.5 * self.margin
         P = self.n_pulleys
         k = min(P, 2)
@@ -129,7 +144,8 @@ class RollContact:
         ok = idx < P
         point, pulley, dist = point[ok], idx[ok], dist[ok]
         close = dist <= state.radius[pulley] + margin
-        self._verlet = (state.center.copy(), centreline.copy(), point[close], pulley[close])
+        self._verlet = (state.center.copy(), q_full[:self.n_belt].copy(), point[close],
+                        pulley[close])
         return point[close], pulley[close]
 
     def _evaluate(self, q_full, v_full, t, v0, load=1.0, speed=1.0, active=None, acc=None):
@@ -139,19 +155,23 @@ class RollContact:
         if active is None:
             point, pulley = self._candidates(q_full, state)
             frozen = np.full(point.size, -1, dtype=np.int64)
+            direction = np.zeros((point.size, 2))
         else:
-            pair = np.flatnonzero(active)
+            codes = active[:self.n_pairs]
+            pair = np.flatnonzero(codes)
             point, pulley = pair // self.n_pulleys, pair % self.n_pulleys
-            frozen = active[pair].astype(np.int64)
-        out = np.empty((point.size, 8))
+            frozen = codes[pair].astype(np.int64)
+            direction = np.ascontiguousarray(
+                active[self.n_pairs:].reshape(2, self.n_pairs)[:, pair].T)
+        out = np.empty((point.size, 12))
         assemble = acc is not None
         jacobian = assemble and acc.jacobian
         dataK, cK = acc.target("K") if jacobian else (self._dummy, 0.0)
         dataC, cC = acc.target("C") if jacobian else (self._dummy, 0.0)
         compiled.roll_contact(
-            point, pulley, frozen, self.shapes, self.dofs, q_full, v_full, state.center,
+            point, pulley, frozen, direction, self.shapes, self.dofs, q_full, v_full, state.center,
             state.center_velocity, state.omega, state.radius, self._slot, self.area,
-            self.half_thickness, self.c_c, self.c_cT, self.mu, v0, self.element,
+            self.half_thickness, self.c_c, self.c_cT, self.mu, v0, self.vector_law, self.element,
             acc.residual if assemble else self._dummy, state.dof, assemble, jacobian,
             self._element_positions, self._coupled_positions, dataK, cK, dataC, cC, out)
         on = out[:, _ON] > 0.0
@@ -171,29 +191,40 @@ class RollContact:
         zero relative velocity), not to slip the other way; and a point within the relative
         band ``hysteresis`` of the Coulomb bound keeps its branch.  The band stops points at
         the stick/slip switch from flipping between solver passes; it changes their friction
-        force by at most that fraction of mu |F_N|."""
-        branches = np.zeros(self.n_branches, dtype=np.int8)
+        force by at most that fraction of mu |F_N|.  Slipping pairs of the vector law also
+        carry the direction of their slip (entries n_pairs + pair and 2 n_pairs + pair)."""
+        branches = np.zeros(self.n_branches)
         point, pulley, out, _ = self._evaluate(s.q, s.v, s.t, s.v0, s.load, s.speed)
         if point.size == 0:
             return branches
         branch = out[:, _BRANCH].astype(np.int8)
         slip = (branch >= self.SLIP_FORWARD) & (not stick)
-        forward = out[:, _RATE] >= 0.0
+        forward = (out[:, _RATE] >= 0.0) | self.vector_law
         index = point * self.n_pulleys + pulley
         if previous is not None:
-            old = previous[index]
+            old = previous[index].astype(np.int8)
             area = self.area[point]
-            ratio = self.c_cT * area * np.abs(out[:, _RATE]) / np.maximum(
+            ratio = self.c_cT * area * out[:, _SPEED] / np.maximum(
                 self.mu * self.c_c * area * (-out[:, _GAP]), 1e-300)
             was_slip = old >= self.SLIP_FORWARD
             was_forward = old == self.SLIP_FORWARD
             keep = (old != self.OFF) & (np.abs(ratio - 1.0) <= self.hysteresis)
-            keep &= ~was_slip | (forward == was_forward)
-            reversed_ = was_slip & (forward != was_forward)
+            if self.vector_law:                 # reversed: the slip turned by more than 90 deg
+                held = np.stack((previous[self.n_pairs + index],
+                                 previous[2 * self.n_pairs + index]), axis=1)
+                turned = np.einsum("pi,pi->p", held, out[:, [_EX, _EY]]) < 0.0
+                reversed_ = was_slip & turned
+                keep &= ~reversed_
+            else:
+                keep &= ~was_slip | (forward == was_forward)
+                reversed_ = was_slip & (forward != was_forward)
             slip = np.where(keep, was_slip, slip & ~reversed_)
             forward = np.where(keep & was_slip, was_forward, forward)
         branches[index] = np.where(slip, np.where(forward, self.SLIP_FORWARD,
                                                   self.SLIP_BACKWARD), self.STICK)
+        if self.vector_law:
+            branches[self.n_pairs + index] = np.where(slip, out[:, _EX], 0.0)
+            branches[2 * self.n_pairs + index] = np.where(slip, out[:, _EY], 0.0)
         return branches
 
     # --- what the contact does (output) ----------------------------------------------------
@@ -208,7 +239,7 @@ class RollContact:
         force = -np.stack([np.bincount(pulley, weights=out[:, col], minlength=self.n_pulleys)
                            for col in (_FX, _FY)], axis=1)
         return {"torque": torque, "force": force,
-                "friction_power": float(np.sum(out[:, _FT] * out[:, _RATE])),
+                "friction_power": float(np.sum(out[:, _POWER])),
                 "active": int(point.size),
                 "slipping": int(np.sum(out[:, _BRANCH] >= self.SLIP_FORWARD))}
 

@@ -125,6 +125,10 @@ class Pulleys:
 
     def setup(self, model):
         self._positions = model.pattern.positions(self.dofs(), self.dofs())
+        self._dof_array = self.dofs()
+        self._dof_index = np.full(len(self.pulleys), -1)
+        self._dof_index[self.free] = self._dof_array
+        self._prescribed = None                  # (t, load, speed) and what they prescribe
 
     def initial_dofs(self):
         return np.zeros(self.n_dofs)
@@ -137,19 +141,22 @@ class Pulleys:
 
     def state(self, q_full, v_full, t, load=1.0, speed=1.0):
         """Kinematics at time t (None: steady, see ``model.State``)."""
-        P = len(self.pulleys)
-        center, velocity = np.zeros((P, 2)), np.zeros((P, 2))
-        angle, omega = np.zeros(P), np.zeros(P)
-        dof = np.full(P, -1)
-        for k, p in enumerate(self.pulleys):
-            center[k], velocity[k] = p.center_at(t, load)
-            if p.driven:
-                angle[k], omega[k] = p.omega_at(t, speed)
+        key = (t, load, speed)
+        if self._prescribed is None or self._prescribed[0] != key:
+            P = len(self.pulleys)
+            center, velocity = np.zeros((P, 2)), np.zeros((P, 2))
+            angle, omega = np.zeros(P), np.zeros(P)
+            for k, p in enumerate(self.pulleys):
+                center[k], velocity[k] = p.center_at(t, load)
+                if p.driven:
+                    angle[k], omega[k] = p.omega_at(t, speed)
+            self._prescribed = (key, center, velocity, angle, omega)
+        _, center, velocity, angle, omega = self._prescribed
+        angle, omega = angle.copy(), omega.copy()
         if self.n_dofs:
-            dof[self.free] = self.dofs()
-            angle[self.free] = q_full[self.dofs()]
-            omega[self.free] = v_full[self.dofs()]
-        return PulleyState(center, velocity, angle, omega, dof, self.radius)
+            angle[self.free] = q_full[self._dof_array]
+            omega[self.free] = v_full[self._dof_array]
+        return PulleyState(center, velocity, angle, omega, self._dof_index, self.radius)
 
     def add(self, model, s, acc):
         if not self.n_dofs:

@@ -113,6 +113,9 @@ _NEWTON = {
     "tolerance": Key("number", "Newton tolerance on the update (positions relative to the belt "
                      "length)", default=1e-10, minimum=0.0, exclusive=True),
     "max_iterations": Key("integer", "Newton iterations per step", default=25, minimum=1),
+    "active_set_passes": Key("integer", "Newton passes on frozen contact branches before a "
+                             "semi-smooth iteration on the law itself finishes (see "
+                             "solvers/newton.py)", default=3, minimum=1),
     "load_steps": Key("integer", "load steps from 0 to the full load (halved on failure)",
                       default=10, minimum=1),
 }
@@ -191,6 +194,9 @@ CONTACT = Table("contact", "penalty roll contact with regularised Coulomb fricti
     "c_cT": Key("number", "tangential creep factor (stress per slip speed)", unit="kg/(m^2 s)",
                 required=True, minimum=0.0),
     "mu": Key("number", "friction coefficient", required=True, minimum=0.0),
+    "friction": Key("string", "'vector': eq 49 as written, friction from the whole relative "
+                    "velocity; 'tangential': from its tangential part only", default="vector",
+                    choices=("vector", "tangential")),
 })
 
 PROBE = Table("probe", "a named point whose values go into history.csv as <name>.<quantity>", {

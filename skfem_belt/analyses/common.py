@@ -52,7 +52,8 @@ def output_dir(scene, out):
 
 
 def newton_settings(analysis):
-    return NewtonSettings(tol=analysis["tolerance"], max_iterations=analysis["max_iterations"])
+    return NewtonSettings(tol=analysis["tolerance"], max_iterations=analysis["max_iterations"],
+                          max_passes=analysis["active_set_passes"])
 
 
 def nodal_table(model, q_full):

@@ -52,6 +52,8 @@ class NewtonSettings:
     reuse: bool = False
     refresh_ratio: float = 0.2
     max_passes: int = 3
+    branch_tol: float = 1e-4   # branches are integers; continuous parts (slip directions) may
+                               # change by this much and count as settled
 
     def __post_init__(self):
         if not (self.tol > 0 and self.residual_tol > 0 and self.max_iterations >= 1
@@ -130,7 +132,7 @@ def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0, 
         if not result.converged:
             return result
         found = branches(result.x, active)
-        if np.array_equal(found, active):
+        if np.allclose(found, active, rtol=0.0, atol=settings.branch_tol):
             return result
         active, x, lu = found, result.x, result.lu
     final = _semismooth(lambda y, jac: evaluate(y, jac, None), result.x, settings, scale)
