@@ -7,6 +7,8 @@ import argparse
 import sys
 
 from .analyses import AnalysisFailed, run
+from .beltpath import write_mesh
+from .build import build_model
 from .scene import load_scene, reference
 from .schema import SceneError
 
@@ -28,6 +30,10 @@ def _parser():
     run_p.add_argument("--quiet", action="store_true", help="no progress messages")
     check_p = sub.add_parser("check", help="check a scene without running it")
     check_p.add_argument("scene", help="scene file (TOML)")
+    mesh_p = sub.add_parser("mesh", help="write the belt mesh of a scene (meshio .vtu with the "
+                            "reference arc length x and region tags), to reuse or edit")
+    mesh_p.add_argument("scene", help="scene file (TOML)")
+    mesh_p.add_argument("file", help="mesh file to write (.vtu)")
     return parser
 
 
@@ -37,6 +43,13 @@ def main(argv=None):
         scene = load_scene(args.scene)
         if args.command == "check":
             print(f"{args.scene}: ok ({scene['analysis']['kind']} analysis)")
+            return 0
+        if args.command == "mesh":
+            model = build_model(scene)
+            write_mesh(args.file, model.mesh, model.path.point(model.mesh.x - model.mesh.x[0]),
+                       model.regions)
+            print(f"{args.file}: {model.mesh.n_elements} elements, "
+                  f"{'closed' if model.mesh.closed else 'open'}, {model.mesh.length:.9g} m")
             return 0
         progress = None if args.quiet else (lambda msg: print(msg, file=sys.stderr, flush=True))
         result = run(scene, out=args.out, progress=progress)
