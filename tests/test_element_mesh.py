@@ -13,16 +13,9 @@ from skfem_belt.element import hermite_shape
 from skfem_belt.mesh import BeltMesh
 from skfem_belt.path import Arc, Chain, Line, arc, circle, line
 
+from helpers import graded_nodes
+
 EPS = np.finfo(float).eps
-
-
-def graded_nodes(start, length, n_elements, seed, jitter=0.3):
-    """Nodes of a random non-uniform mesh: uniform nodes moved by up to ``jitter`` h."""
-    rng = np.random.default_rng(seed)
-    h = length / n_elements
-    x = start + h * (np.arange(n_elements + 1) + jitter * rng.uniform(-1, 1, n_elements + 1))
-    x[0], x[-1] = start, start + length
-    return x
 
 
 def dofs_of(mesh, fx, fy, dfx, dfy):

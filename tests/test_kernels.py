@@ -22,17 +22,11 @@ from skfem_belt.path import arc, circle, line
 from skfem_belt.section import Section
 from skfem_belt.transport import Transport
 
+from helpers import graded_nodes
+
 EPS = np.finfo(float).eps
 SECTION = Section(EA=1e4, EI=2.0, rhoA=1.3, damping_EA=3.0, damping_EI=0.5)
 L_OPEN, L_CLOSED = 3.0, 2.0 * np.pi * 0.5
-
-
-def graded_nodes(start, length, n_elements, seed, jitter=0.3):
-    rng = np.random.default_rng(seed)
-    h = length / n_elements
-    x = start + h * (np.arange(n_elements + 1) + jitter * rng.uniform(-1, 1, n_elements + 1))
-    x[0], x[-1] = start, start + length
-    return x
 
 
 def make_case(kind):

@@ -19,16 +19,10 @@ from skfem_belt.path import arc, circle
 from skfem_belt.section import Section
 from skfem_belt.transport import Transport
 
+from helpers import graded_nodes
+
 RHOA = 1.3
 SECTION = Section(EA=1e4, EI=2.0, rhoA=RHOA, damping_EA=3.0, damping_EI=0.5)
-
-
-def graded_nodes(start, length, n_elements, seed, jitter=0.3):
-    rng = np.random.default_rng(seed)
-    h = length / n_elements
-    x = start + h * (np.arange(n_elements + 1) + jitter * rng.uniform(-1, 1, n_elements + 1))
-    x[0], x[-1] = start, start + length
-    return x
 
 
 def make_mesh(kind):

@@ -12,15 +12,15 @@ from .newton import NewtonSettings, SolverError, newton
 
 
 @dataclass
-class LoadPath:
-    """Converged states along the load path."""
+class Path:
+    """Converged states along a continuation parameter (load factor, speed)."""
 
-    load: list = field(default_factory=list)
+    parameters: list = field(default_factory=list)
     states: list = field(default_factory=list)
     iterations: list = field(default_factory=list)
 
-    def append(self, load, q, iterations):
-        self.load.append(float(load))
+    def append(self, parameter, q, iterations):
+        self.parameters.append(float(parameter))
         self.states.append(q.copy())
         self.iterations.append(int(iterations))
 
@@ -31,6 +31,14 @@ class LoadPath:
     @property
     def newton_iterations(self):
         return int(sum(self.iterations))
+
+
+class LoadPath(Path):
+    """Converged states along the load path; ``load`` are the load factors."""
+
+    @property
+    def load(self):
+        return self.parameters
 
 
 def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_step=1e-4,

@@ -16,6 +16,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .newton import NewtonSettings, SolverError, newton
+from .statics import Path
 from .stability import locate_crossing, lowest_eigenvalue
 
 
@@ -30,25 +31,18 @@ class CriticalSpeed(SolverError):
 
 
 @dataclass
-class SpeedPath:
-    speeds: list = field(default_factory=list)
-    states: list = field(default_factory=list)
-    iterations: list = field(default_factory=list)
+class SpeedPath(Path):
+    """Stationary states along the speed; ``eigenvalues``: the tangent's lowest at each."""
+
     eigenvalues: list = field(default_factory=list)
 
-    def append(self, v0, q, iterations, eigenvalue):
-        self.speeds.append(float(v0))
-        self.states.append(q.copy())
-        self.iterations.append(int(iterations))
+    def append(self, v0, q, iterations, eigenvalue=np.nan):
+        super().append(v0, q, iterations)
         self.eigenvalues.append(float(eigenvalue))
 
     @property
-    def final(self):
-        return self.states[-1]
-
-    @property
-    def newton_iterations(self):
-        return int(sum(self.iterations))
+    def speeds(self):
+        return self.parameters
 
 
 def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSettings(), load=1.0,
