@@ -135,14 +135,12 @@ class RollContact:
         local = q_full[self.dofs].reshape(-1, 4, 2)
         centreline = np.einsum("pk,pkc->pc", self.shapes[:, 0], local)
         margin = 1.5 * self.margin
-        P = self.n_pulleys
-        k = min(P, 2)
-        dist, idx = cKDTree(state.center).query(centreline, k=k,
-                                                distance_upper_bound=state.radius.max() + margin)
-        dist, idx = dist.reshape(len(centreline), k).ravel(), idx.reshape(len(centreline), k).ravel()
-        point = np.repeat(np.arange(len(centreline)), k)
-        ok = idx < P
-        point, pulley, dist = point[ok], idx[ok], dist[ok]
+        near = cKDTree(state.center).query_ball_point(centreline, state.radius.max() + margin)
+        counts = np.fromiter((len(n) for n in near), dtype=np.int64, count=len(near))
+        point = np.repeat(np.arange(len(centreline)), counts)
+        pulley = (np.concatenate([np.asarray(n, dtype=np.int64) for n in near]) if point.size
+                  else np.zeros(0, dtype=np.int64))
+        dist = np.hypot(*(centreline[point] - state.center[pulley]).T)
         close = dist <= state.radius[pulley] + margin
         self._verlet = (state.center.copy(), q_full[:self.n_belt].copy(), point[close],
                         pulley[close])

@@ -17,17 +17,16 @@ from .newton import NewtonResult, NewtonSettings, SolverError, factorize, newton
 
 @dataclass(frozen=True)
 class StepControl:
-    """Step sizes [s]: start with ``dt``, halve (``shrink``) when Newton fails, grow by ``grow``
-    after ``patience`` consecutive steps that needed at most ``easy_iterations`` iterations;
-    always within [dt_min, dt_max]."""
+    """Step sizes [s]: start with ``dt``, halve (``shrink``) when a step fails (Newton does not
+    converge, or the branches of a piecewise-smooth law do not settle), grow by ``grow`` after
+    ``patience`` consecutive steps that succeeded; always within [dt_min, dt_max]."""
 
     dt: float
     dt_min: float = None
     dt_max: float = None
     shrink: float = 0.5
-    grow: float = 1.25
-    easy_iterations: int = 3
-    patience: int = 5
+    grow: float = 2.0
+    patience: int = 4
 
     def __post_init__(self):
         if not self.dt > 0.0:
@@ -92,6 +91,10 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
         lu = factors[1] if factors is not None and factors[0] == step else None
         result = _step(problem, scheme, settings, q, v, a, t, step, lu, active)
         factors = (step, result.lu) if result.converged and result.lu is not None else None
+        if result.converged and not result.settled:
+            # the branches of a piecewise-smooth law did not settle, so the state would break
+            # the law; a shorter step changes less at once
+            result.converged = False
         if not result.converged:
             h = step * control.shrink
             streak = 0
@@ -112,7 +115,7 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
         last = Step(t, q, v, a, step, result.iterations, index)
         if observer is not None:
             observer(last)
-        streak = streak + 1 if result.iterations <= control.easy_iterations else 0
+        streak += 1
         if streak >= control.patience:
             h, streak = min(h * control.grow, control.dt_max), 0
         if progress is not None and time.perf_counter() - reported > progress_every:
