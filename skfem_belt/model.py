@@ -101,6 +101,7 @@ class State:
     v0: float
     dv0: float
     speed: float = 1.0
+    torque: float = None           # steady load torques: this fraction of their final value
     active: np.ndarray = None      # frozen branches of switching terms (see ``branches``)
 
 
@@ -314,21 +315,21 @@ class BeltModel:
 
     # ---- the residual and its Jacobian --------------------------------------------------------
 
-    def _state(self, q, v, a, t, load, v0, speed, active=None):
+    def _state(self, q, v, a, t, load, v0, speed, active=None, torque=None):
         zeros = np.zeros(self.n)
         transport_speed, acceleration = self.speed(t, v0, speed)
         return State(q=self.expand(q, load),
                      v=self.expand_rate(zeros if v is None else v),
                      a=self.expand_rate(zeros if a is None else a),
                      t=t, load=load, v0=transport_speed, dv0=acceleration, speed=speed,
-                     active=active)
+                     torque=speed if torque is None else torque, active=active)
 
     def branches(self, q, v=None, a=None, t=None, *, load=1.0, v0=None, speed=1.0,
-                 previous=None, stick=False):
+                 torque=None, previous=None, stick=False):
         """Which branch of their piecewise-smooth laws the switching points of the terms are on
         (contact off / stick / slip), as one integer array; None if no term switches.
         ``previous`` (an earlier result) lets a term make switches depend on the old branch."""
-        state = self._state(q, v, a, t, load, v0, speed)
+        state = self._state(q, v, a, t, load, v0, speed, torque=torque)
         old = self._split_branches(previous) if previous is not None else {}
         parts = [term.branches(self, state, old.get(id(term)), stick=stick)
                  for term in self.terms if hasattr(term, "branches")]
@@ -342,16 +343,17 @@ class BeltModel:
                 start += term.n_branches
         return out
 
-    def evaluate(self, q, v=None, a=None, t=None, *, load=1.0, v0=None, speed=1.0,
+    def evaluate(self, q, v=None, a=None, t=None, *, load=1.0, v0=None, speed=1.0, torque=None,
                  coefficients=(1.0, 0.0, 0.0), jacobian=True, separate=False, active=None):
         """Residual on the free DOFs and its Jacobian.
 
         With ``separate=False`` the Jacobian is the CSR matrix cK dR/dq + cC dR/dq_t + cM dR/dq_tt
         for ``coefficients`` = (cK, cC, cM); with ``separate=True`` a dict of the three matrices.
-        ``t=None`` is a steady evaluation (see ``State``); ``active`` freezes the branches of
+        ``t=None`` is a steady evaluation (see ``State``; load torques are ``torque`` times
+        their final value, by default ``speed`` times); ``active`` freezes the branches of
         switching terms (an array from ``branches``).
         """
-        state = self._state(q, v, a, t, load, v0, speed)
+        state = self._state(q, v, a, t, load, v0, speed, torque=torque)
         frozen = self._split_branches(active) if active is not None else {}
         acc = Accumulator(self.n_full, self.pattern.nnz, jacobian, coefficients, separate)
         self._add_belt(state, acc)
@@ -376,14 +378,15 @@ class BeltModel:
         q[self.cyclic] = 0.0
         return q, v
 
-    def stationary(self, z, *, load=1.0, v0=None, speed=1.0, jacobian=True, active=None):
+    def stationary(self, z, *, load=1.0, v0=None, speed=1.0, torque=None, jacobian=True,
+                   active=None):
         """Residual and Jacobian of the steady equations (eq 31 and the pulleys' torque balance).
 
         Velocities are zero except the cyclic DOFs (pulley rotations), whose entries of z are
         angular velocities; the Jacobian column of such a DOF is its velocity derivative.
         """
         q, v = self.split_stationary(z)
-        kwargs = dict(load=load, v0=v0, speed=speed, active=active)
+        kwargs = dict(load=load, v0=v0, speed=speed, torque=torque, active=active)
         if not jacobian:
             return self.evaluate(q, v, None, None, jacobian=False, **kwargs)
         if self.cyclic.size == 0:
@@ -392,11 +395,11 @@ class BeltModel:
         data = np.where(self._cyclic_columns, mats["C"].data, mats["K"].data)
         return R, self.pattern.matrix(data)
 
-    def stationary_guess(self, z, *, load=1.0, v0=None, speed=1.0):
+    def stationary_guess(self, z, *, load=1.0, v0=None, speed=1.0, torque=None):
         """z with its cyclic entries (pulley angular velocities) set to rolling without slip,
         where a term can tell (a start for steady solves)."""
         q, v = self.split_stationary(z)
-        state = self._state(q, v, None, None, load, v0, speed)
+        state = self._state(q, v, None, None, load, v0, speed, torque=torque)
         z = np.array(z, dtype=float)
         for term in self.terms:
             if hasattr(term, "rolling_rates"):
@@ -404,15 +407,15 @@ class BeltModel:
                     z[self.pattern.reduced[dof]] = rate
         return z
 
-    def stationary_branches(self, z, *, load=1.0, v0=None, speed=1.0, previous=None,
-                            stick=None):
+    def stationary_branches(self, z, *, load=1.0, v0=None, speed=1.0, torque=None,
+                            previous=None, stick=None):
         """Branches at a steady state; without ``previous`` (the start of a solve) every point
         in contact is taken to stick (the usual state of steady rolling) unless ``stick`` is
         False."""
         q, v = self.split_stationary(z)
         stick = previous is None if stick is None else stick
-        return self.branches(q, v, None, None, load=load, v0=v0, speed=speed, previous=previous,
-                             stick=stick)
+        return self.branches(q, v, None, None, load=load, v0=v0, speed=speed, torque=torque,
+                             previous=previous, stick=stick)
 
     def stationary_solver(self, **kwargs):
         """(equations(z, jacobian, active), branches(z)) of the steady problem, for ``newton``."""

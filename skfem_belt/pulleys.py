@@ -165,23 +165,24 @@ class Pulleys:
         inertia = np.array([self.pulleys[k].inertia for k in self.free])
         damping = np.array([self.pulleys[k].damping for k in self.free])
         omega = s.v[dofs]
-        load, dload = self._load(s.t, omega, s.speed)
+        load, dload = self._load(s.t, omega, s.torque)
         acc.residual[dofs] += inertia * s.a[dofs] + damping * omega + load
         if acc.jacobian:
             acc.add("M", self._positions, inertia)
             acc.add("C", self._positions, damping + dload)
 
-    def _load(self, t, omega, speed=1.0):
+    def _load(self, t, omega, factor=1.0):
         """Opposing load torques of the free pulleys and their derivative by omega.
 
-        In a steady evaluation (t None) the load is its final value times ``speed``: a belt
-        drive at rest carries no load, and spinning it up raises the load with the speed."""
+        In a steady evaluation (t None) the load is its final value times ``factor`` (the
+        state's ``torque``: by default its speed factor, so that a belt drive at rest carries
+        no load)."""
         load, dload = np.zeros(self.n_dofs), np.zeros(self.n_dofs)
         for i, k in enumerate(self.free):
             p = self.pulleys[k]
             if p.load_torque is None:
                 continue
-            T = speed * p.load_torque.final if t is None else p.load_torque.value(t)
+            T = factor * p.load_torque.final if t is None else p.load_torque.value(t)
             w, reg = omega[i], p.omega_regularization
             root = np.sqrt(w * w + reg * reg)
             load[i] = T * w / root

@@ -2,10 +2,14 @@
 
 A belt drive is spun up as a whole: every prescribed speed (transport v0 and the driving
 pulleys' omega) is scaled by a factor that goes from 0 (the static state) to 1; free pulleys
-turn at the angular velocity their torque balance asks for (an unknown of the solve).  Then
-the transport speed is corrected to the one at which nothing drifts through the mesh
-(``solvers.stationary.zero_drift_speed``): v0 in summary.json is that speed, v0_prescribed
-the scene's.
+turn at the angular velocity their torque balance asks for (an unknown of the solve) against
+load torques that grow with the speed.  Then the transport speed is corrected to the one at
+which nothing drifts through the mesh (``solvers.stationary.zero_drift_speed``): v0 in
+summary.json is that speed, v0_prescribed the scene's.
+
+A frictional steady state is not unique: how the tension is distributed over the adhesion
+arcs depends on how the drive got there.  This solve reaches it along the spin-up above; a
+drive run up dynamically can settle on another (see tests/test_belt_drive.py).
 """
 import numpy as np
 
@@ -62,10 +66,10 @@ def stationary_state(scene, model, v0, progress=None):
     if drive and failure is None and gauge is not None and model.transport is not None:
         try:
             v_steady, z, count = zero_drift_speed(model, path.final, v0, gauge, settings)
+            info["newton_iterations"] += count
         except SolverError as err:
             failure = f"stationary belt drive: {err}"
         else:
-            info["newton_iterations"] += count
             info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
             return z, info, None
     if path.speeds:

@@ -46,7 +46,8 @@ class SpeedPath(Path):
 
 
 def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSettings(), load=1.0,
-                      stop_at_critical=True, progress=None, parameter="v0", v0_final=1.0):
+                      stop_at_critical=True, progress=None, parameter="v0", v0_final=1.0,
+                      torque=None):
     """Stationary states from ``v0_start`` (where q0 is an equilibrium) to ``v0_end``.
 
     With ``stop_at_critical`` the lowest eigenvalue of the tangent's symmetric part is tracked
@@ -57,11 +58,11 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
     state (its configuration may slide along the belt, which a secant would extrapolate).
     """
     def at(p):
-        return model.stationary_solver(load=load, **{parameter: p})
+        return model.stationary_solver(load=load, torque=torque, **{parameter: p})
 
     def solve(v0, guess):
         equations, branches = at(v0)
-        guess = model.stationary_guess(guess, load=load, **{parameter: v0})
+        guess = model.stationary_guess(guess, load=load, torque=torque, **{parameter: v0})
         try:
             return newton(equations, guess, settings, model.dof_scale, model.force_scale,
                           branches=branches)
@@ -117,7 +118,7 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
     return path
 
 
-def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings()):
+def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0):
     """The transport speed at which a belt drive is truly stationary, and its state.
 
     With friction, a steady state of the transport element exists only if the material
@@ -125,8 +126,8 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings()):
     v0 the configuration would drift through the mesh.  So v0 becomes an unknown, and the
     equation that goes with it holds the ``gauge`` node at its reference position along the
     belt (its spring is then unloaded): a bordered Newton system whose extra column, dR/dv0,
-    is a finite difference (speed factor 1: prescribed pulley speeds at their final values).
-    Returns (v0, z, Newton iterations).
+    is a finite difference (speed factor 1: prescribed pulley speeds at their final values;
+    load torques at ``torque`` times theirs).  Returns (v0, z, Newton iterations).
     """
     n = model.n
     rows = model.pattern.reduced[gauge.dofs]
@@ -139,23 +140,24 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings()):
 
     def evaluate(w, jacobian, active=None):
         z, v = split(w)
-        R, J = model.stationary(z, v0=v, jacobian=jacobian, active=active)
+        R, J = model.stationary(z, v0=v, torque=torque, jacobian=jacobian, active=active)
         q = model.expand(model.split_stationary(z)[0])
         gap = gauge.direction @ (q[gauge.dofs] - gauge.anchor)
         R_aug = np.append(R, gap)
         if not jacobian:
             return R_aug, None
-        R_plus = model.stationary(z, v0=v + delta, jacobian=False, active=active)[0]
+        R_plus = model.stationary(z, v0=v + delta, torque=torque, jacobian=False,
+                                  active=active)[0]
         column = sp.csr_matrix(((R_plus - R) / delta)[:, None])
         row = sp.csr_matrix((gauge.direction, (np.zeros(2, dtype=int), rows)), shape=(1, n))
         return R_aug, sp.bmat([[J, column], [row, None]], format="csr")
 
     def branches(w, previous=None):
         z, v = split(w)
-        return model.stationary_branches(z, v0=v, previous=previous)
+        return model.stationary_branches(z, v0=v, torque=torque, previous=previous)
 
     scale = np.append(model.dof_scale, max(abs(v0), 1e-3))
-    start = model.stationary_branches(z0, v0=v0, stick=False)     # z0's own slip arcs
+    start = model.stationary_branches(z0, v0=v0, torque=torque, stick=False)  # z0's slip arcs
     result = newton(evaluate, np.append(z0, v0), settings, scale, model.force_scale,
                     branches=branches, active=start)
     if not result.converged:
