@@ -184,9 +184,9 @@ class Pulleys:
                 continue
             T = factor * p.load_torque.final if t is None else p.load_torque.value(t)
             w, reg = omega[i], p.omega_regularization
-            root = np.sqrt(w * w + reg * reg)
+            root = np.hypot(w, reg)                  # no overflow for a wild Newton iterate
             load[i] = T * w / root
-            dload[i] = T * reg * reg / root**3
+            dload[i] = T * (reg / root) ** 2 / root
         return load, dload
 
     def energies(self, model, q_full, v_full, t):
