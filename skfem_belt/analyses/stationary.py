@@ -1,15 +1,10 @@
 """Stationary (quasi-static) analysis of an axially moving belt, eq 31.
 
-A belt drive is spun up as a whole: every prescribed speed (transport v0 and the driving
-pulleys' omega) is scaled by a factor that goes from 0 (the static state) to 1; free pulleys
-turn at the angular velocity their torque balance asks for (an unknown of the solve) against
-load torques that grow with the speed.  Then the transport speed is corrected to the one at
-which nothing drifts through the mesh (``solvers.stationary.zero_drift_speed``): v0 in
-summary.json is that speed, v0_prescribed the scene's.
-
-A frictional steady state is not unique: how the tension is distributed over the adhesion
-arcs depends on how the drive got there.  This solve reaches it along the spin-up above; a
-drive run up dynamically can settle on another (see tests/test_belt_drive.py).
+A span or loop: static state, then continuation in the transport speed up to v0, stopping at
+a critical speed.  A belt drive: static state, then straight to the steady state at the
+final speeds and loads (``_steady_drive``): free pulleys turn at the angular velocity their
+torque balance asks for, and the transport speed is the one at which nothing drifts through
+the mesh: v0 in summary.json is that speed, v0_prescribed the scene's.
 """
 import numpy as np
 
@@ -40,21 +35,17 @@ def stationary_state(scene, model, v0, progress=None):
         info["newton_iterations"] = path.newton_iterations
         return path.final, info, str(err)
     info["newton_iterations"] = static.newton_iterations
-    drive = scene["pulley"]                     # a belt drive spins up as a whole
-    if v0 == 0.0 and not drive:
+    drive = scene["pulley"]
+    if drive:
+        return _steady_drive(scene, model, v0, static, settings, info)
+    if v0 == 0.0:
         return static.final, info, None
     try:
-        if drive:
-            path = continue_in_speed(model, static.final, 0.0, 1.0, analysis["speed_steps"],
-                                     settings, progress=progress, parameter="speed",
-                                     v0_final=v0, stop_at_critical=False)
-        else:
-            path = continue_in_speed(model, static.final, 0.0, v0, analysis["speed_steps"],
-                                     settings, progress=progress)
+        path = continue_in_speed(model, static.final, 0.0, v0, analysis["speed_steps"],
+                                 settings, progress=progress)
     except CriticalSpeed as err:
         info.update(critical_speed=err.speed, newton_iterations=info["newton_iterations"]
-                    + err.last.newton_iterations,
-                    v0=err.last.speeds[-1] * (v0 if drive else 1.0))
+                    + err.last.newton_iterations, v0=err.last.speeds[-1])
         return err.last.final, info, str(err)
     except SolverError as err:
         path = err.last
@@ -62,22 +53,40 @@ def stationary_state(scene, model, v0, progress=None):
     else:
         failure = None
     info["newton_iterations"] += path.newton_iterations
-    gauge = next((t for t in model.terms if getattr(t, "steady_only", False)), None)
-    if drive and failure is None and gauge is not None and model.transport is not None:
-        try:
-            v_steady, z, count = zero_drift_speed(model, path.final, v0, gauge, settings)
-            info["newton_iterations"] += count
-        except SolverError as err:
-            failure = f"stationary belt drive: {err}"
-        else:
-            info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
-            return z, info, None
     if path.speeds:
-        info["v0"] = path.speeds[-1] * (v0 if drive else 1.0)
-        info["speed_factor"] = path.speeds[-1] if drive else None
-        if not drive:
-            info["lowest_eigenvalue"] = path.eigenvalues[-1]
+        info["v0"] = path.speeds[-1]
+        info["lowest_eigenvalue"] = path.eigenvalues[-1]
     return (path.final if path.states else static.final), info, failure
+
+
+def _steady_drive(scene, model, v0, static, settings, info):
+    """The steady state of a belt drive of transport elements at its final speeds and loads.
+
+    From the static state the bordered Newton solve of ``zero_drift_speed`` goes straight to
+    full speed and load, v0 being an unknown with the condition that nothing drifts through
+    the mesh.  Going there straight matters: a frictional steady state is not unique, and a
+    continuation in the speed keeps the static tension locked in the adhesion arcs, while a
+    drive run up in time renews them with the tension the belt brings in (the state this
+    solve finds: the end of a long dynamic run, see tests/test_belt_drive.py).
+    """
+    contact = next((t for t in model.terms if hasattr(t, "vector_law")), None)
+    gauge = next((t for t in model.terms if getattr(t, "steady_only", False)), None)
+    if model.transport is None or gauge is None:
+        return static.final, info, ("a stationary belt drive needs transport elements "
+                                    "([transport]) on a closed belt held only by its pulleys")
+    if contact is not None and contact.vector_law:
+        return static.final, info, (
+            'the stationary belt drive needs [contact] friction = "tangential": with eq 49 '
+            "as written the normal part of the relative velocity enters the friction force, "
+            "and in a steady state it locks the belt's distance from the pulleys (the "
+            "steady equations have no isolated solution); dynamic runs have no such limit")
+    try:
+        v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings)
+    except SolverError as err:
+        return static.final, info, f"stationary belt drive: {err}"
+    info["newton_iterations"] += count
+    info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
+    return z, info, None
 
 
 def _pulley_states(model, q_full, v_full, speed, v0):

@@ -118,7 +118,7 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
     return path
 
 
-def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0):
+def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0, stick=True):
     """The transport speed at which a belt drive is truly stationary, and its state.
 
     With friction, a steady state of the transport element exists only if the material
@@ -157,10 +157,13 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0
         return model.stationary_branches(z, v0=v, torque=torque, previous=previous)
 
     scale = np.append(model.dof_scale, max(abs(v0), 1e-3))
-    start = model.stationary_branches(z0, v0=v0, torque=torque, stick=False)  # z0's slip arcs
+    z0 = model.stationary_guess(z0, v0=v0, torque=torque)      # pulleys rolling with the belt
+    start = model.stationary_branches(z0, v0=v0, torque=torque, stick=stick)
     result = newton(evaluate, np.append(z0, v0), settings, scale, model.force_scale,
                     branches=branches, active=start)
     if not result.converged:
         raise SolverError(f"no drift-free steady state ({result.reason})")
+    if not result.settled:
+        raise SolverError(f"no drift-free steady state: {result.reason}")
     z, v = split(result.x)
     return float(v), z, result.iterations
