@@ -78,8 +78,8 @@ import cProfile  # noqa: E402
 import dataclasses  # noqa: E402
 import gc  # noqa: E402
 import io  # noqa: E402
+
 import json  # noqa: E402
-import platform  # noqa: E402
 import pstats  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
@@ -88,7 +88,6 @@ import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
-import scipy  # noqa: E402
 import scipy.linalg as sla  # noqa: E402
 
 import matplotlib  # noqa: E402
@@ -96,7 +95,6 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-import skfem  # noqa: E402
 import skfem_belt.solvers.newton as newton_module  # noqa: E402
 from skfem_belt.mesh import BeltMesh  # noqa: E402
 from skfem_belt.model import BeltModel, Support  # noqa: E402
@@ -108,6 +106,7 @@ from skfem_belt.solvers.newton import NewtonSettings, factorize  # noqa: E402
 from skfem_belt.solvers.schemes import Scheme  # noqa: E402
 from skfem_belt.solvers.statics import solve_static  # noqa: E402
 from skfem_belt.transport import Transport  # noqa: E402
+from machine import describe  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 L, RHOA, EA, D = 1.0, 1.0, 1e4, 1e-3
@@ -632,23 +631,7 @@ def step_costs(elements, steps=100, rounds=5):
 # ---- report ------------------------------------------------------------------------------------
 
 def machine():
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(s.split(":", 1)[1].strip() for s in f if s.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, text=True,
-                                capture_output=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "skfem_belt"], cwd=HERE.parent,
-                               text=True, capture_output=True).stdout.strip()
-        commit += " (skfem_belt/ modified)" if dirty else ""
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
-    return dict(cpu=cpu, cores=os.cpu_count(), python=platform.python_version(),
-                numpy=np.__version__, scipy=scipy.__version__, skfem=skfem.__version__,
-                matplotlib=matplotlib.__version__, platform=platform.platform(), commit=commit)
+    return describe(("skfem_belt",))
 
 
 def fmt_order(p):
@@ -932,7 +915,7 @@ def reading_text(eigen, dynamic, prof, costs, args):
     if args.quick:
         return "(a `--quick` smoke test: too few cases to read; run without `--quick`.)"
     s, b0 = eigen["string"], eigen["beam0"]
-    still, mode, sine = dynamic["still"], dynamic["mode"], dynamic["sine"]
+    still, mode = dynamic["still"], dynamic["mode"]
     rows = {r["elements"]: r for r in s["rows"]}
     beam_rows = {r["elements"]: r for r in b0["rows"]}
     trap = {k: dynamic[k]["rows"]["trapezoidal"] for k in ("still", "mode", "sine")}

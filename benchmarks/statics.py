@@ -38,7 +38,6 @@ import gc
 import os
 import platform
 import statistics
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -65,6 +64,7 @@ from skfem_belt.model import BeltModel, Support  # noqa: E402
 from skfem_belt.path import circle, line  # noqa: E402
 from skfem_belt.section import Section  # noqa: E402
 from skfem_belt.solvers.statics import solve_static  # noqa: E402
+from machine import commit, cpu_name  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 EI, L, EA, RHOA = 1.0, 1.0, 1e7, 1.0
@@ -372,11 +372,7 @@ def machine():
     except AttributeError:
         info["usable cpus"] = os.cpu_count()
     info["os.cpu_count()"] = os.cpu_count()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            info["cpu"] = next(l.split(":", 1)[1].strip() for l in fh if l.startswith("model name"))
-    except (OSError, StopIteration):
-        info["cpu"] = platform.processor() or "?"
+    info["cpu"] = cpu_name()
     info["platform"] = platform.platform()
     info["python"] = platform.python_version()
     info["numpy"], info["scipy"] = np.__version__, scipy.__version__
@@ -385,14 +381,7 @@ def machine():
                                           "MKL_NUM_THREADS") if k in os.environ}
     info["load average at start (1, 5, 15 min)"] = ", ".join(f"{v:.2f}" for v in os.getloadavg())
     info["thread env"] = ", ".join(f"{k}={v}" for k, v in threads.items()) or "unset"
-    try:
-        head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=HERE, text=True,
-                              capture_output=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "skfem_belt"], cwd=HERE.parent,
-                               text=True, capture_output=True, check=True).stdout.strip()
-        info["commit"] = head + (" (skfem_belt/ has uncommitted changes)" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        info["commit"] = "?"
+    info["commit"] = commit()
     return info
 
 
@@ -464,7 +453,7 @@ def plot(path, moment, load, sizes, per_element):
 def write_report(out, info, moment, load, load_extra, slender, asm, repeats):
     sizes = [a["elements"] for a in asm]
     T = lambda key: [a["t"][key]["median"] for a in asm]            # noqa: E731
-    sk, kern, ev, lu, it = T("skfem_total"), T("kernel"), T("evaluate"), T("lu"), T("iteration")
+    sk, ev, lu, it = T("skfem_total"), T("evaluate"), T("lu"), T("iteration")
     a40 = asm[sizes.index(40)] if 40 in sizes else asm[0]
     total40 = a40["t"]["iteration"]["median"]
     sum40 = a40["t"]["evaluate"]["median"] + a40["t"]["lu"]["median"]
@@ -487,7 +476,7 @@ def write_report(out, info, moment, load, load_extra, slender, asm, repeats):
               f"in one call (the sum of the separately timed parts is {sum40 * 1e3:.3f} ms: "
               f"evaluate {ms(a40['t']['evaluate']['median'])} ms, factorise + solve "
               f"{ms(a40['t']['lu']['median'])} ms).")
-    L_.append(f"* Linearity: cost per element of the fast iteration "
+    L_.append("* Linearity: cost per element of the fast iteration "
               + ", ".join(f"{us(t_ / n_)} us ({n_} el.)" for n_, t_ in zip(sizes, it))
               + f"; from {sizes[-2]} to {sizes[-1]} elements it grows as n^{slope(sizes, it):.2f} "
               f"(evaluate n^{slope(sizes, ev):.2f}, LU n^{slope(sizes, lu):.2f}). "
@@ -613,11 +602,11 @@ def write_report(out, info, moment, load, load_extra, slender, asm, repeats):
     info["load average at end (1, 5, 15 min)"] = ", ".join(f"{v:.2f}" for v in os.getloadavg())
     L_.append("## 3. How measured\n")
     L_.append(table(["item", "value"], [[k, v] for k, v in info.items()]))
-    L_.append(f"\n* Every time is the **median** over repeated batches; a batch runs the call enough "
-              f"times to last at least 20 ms (once for slow calls) and gives the mean per call; "
-              f"one warm-up call precedes the batches; Python's garbage collector is off while "
-              f"timing (as in `timeit`). The assembly measurements of one size take turns "
-              f"(one batch of each per round), so background load hits them alike.")
+    L_.append("\n* Every time is the **median** over repeated batches; a batch runs the call enough "
+              "times to last at least 20 ms (once for slow calls) and gives the mean per call; "
+              "one warm-up call precedes the batches; Python's garbage collector is off while "
+              "timing (as in `timeit`). The assembly measurements of one size take turns "
+              "(one batch of each per round), so background load hits them alike.")
     L_.append(f"* Repeats: static solves {repeats['solve']}; assembly {repeats['fast']} batches "
               f"(fast path) and {repeats['skfem']} (scikit-fem) up to 1000 elements, "
               f"{repeats['fast_big']} and {repeats['skfem_big']} at 10000 elements.")
