@@ -113,25 +113,28 @@ LOAD_TORQUE = 2.0                 # N m on the driven pulley of the stationary v
 DISTANCE = 0.1 * np.pi            # centre distance [m]
 SINGLE_RUN_ABOVE = 60.0           # s: runs slower than this are not repeated
 
+
+
+def reference_plan(dt):
+    """Per element: the reference (mesh label, dt) and its checks (mesh label, dt, what
+    changes)."""
+    return {element: dict(reference=("finer", dt),
+                          checks=[("finer", 2 * dt, "step x 2"),
+                                  ("fine", dt, "mesh x 2 coarser"),
+                                  ("finest", 2 * dt, "mesh x 2 finer, step x 2")])
+            for element in ELEMENTS}
+
+
 FULL = dict(
     t_end=1.0, times=(0.3, 0.6, 1.0), ramp=(0.05, 0.6), late=(0.8, 1.0),
-    # per element: the reference (mesh label, dt) and its checks (mesh label, dt, what changes)
-    references={element: dict(reference=("finer", 1e-4),
-                              checks=[("finer", 2e-4, "step x 2"),
-                                      ("fine", 1e-4, "mesh x 2 coarser"),
-                                      ("finest", 2e-4, "mesh x 2 finer, step x 2")])
-                for element in ELEMENTS},
+    references=reference_plan(1e-4),
     sweeps=[("transport", "paper", dt) for dt in (4e-3, 2e-3, 1e-3, 5e-4)]
     + [("transport", "fine", dt) for dt in (2e-3, 1e-3)] + [("transport", "finer", 2e-3)]
     + [("standard", "paper", dt) for dt in (2e-3, 1e-3, 5e-4, 2.5e-4)]
     + [("standard", "fine", dt) for dt in (1e-3, 5e-4)])
 QUICK = dict(
     t_end=0.15, times=(0.05, 0.1, 0.15), ramp=(0.05, 0.15), late=(0.1, 0.15),
-    references={element: dict(reference=("finer", 5e-4),
-                              checks=[("finer", 1e-3, "step x 2"),
-                                      ("fine", 5e-4, "mesh x 2 coarser"),
-                                      ("finest", 1e-3, "mesh x 2 finer, step x 2")])
-                for element in ELEMENTS},
+    references=reference_plan(5e-4),
     sweeps=[("transport", "paper", 4e-3), ("standard", "paper", 1e-3)])
 
 _T0 = time.perf_counter()

@@ -432,20 +432,16 @@ def dynamic_case(release, reference, steps_per_period, repeats):
 
 
 def dynamic_study(steps_per_period, reference_steps, repeats):
-    out = {}
-    log("dynamics: v0 = 0, exact standing wave")
-    release = Release(DYN_ELEMENTS, 0.0)
-    exact = release.exact()
-    out["still"] = dict(release=release, dofs=release.model.n,
-                        floor=release.error(release.linearised(), exact),
-                        rows=dynamic_case(release, exact, steps_per_period, repeats))
+    def against_exact(release):
+        exact = release.exact()
+        return dict(release=release, dofs=release.model.n,
+                    floor=release.error(release.linearised(), exact),
+                    rows=dynamic_case(release, exact, steps_per_period, repeats))
 
+    log("dynamics: v0 = 0, exact standing wave")
+    out = {"still": against_exact(Release(DYN_ELEMENTS, 0.0))}
     log(f"dynamics: v0 = {SPEED:g} c, mode-1 release, exact travelling mode")
-    release = Release(DYN_ELEMENTS, SPEED * C, shape="mode")
-    exact = release.exact()
-    out["mode"] = dict(release=release, dofs=release.model.n,
-                       floor=release.error(release.linearised(), exact),
-                       rows=dynamic_case(release, exact, steps_per_period, repeats))
+    out["mode"] = against_exact(Release(DYN_ELEMENTS, SPEED * C, shape="mode"))
 
     log(f"dynamics: v0 = {SPEED:g} c, sine released at rest, fine-step reference")
     release = Release(DYN_ELEMENTS, SPEED * C, shape="sine")

@@ -67,12 +67,12 @@ def tip_load(k, n=32):
     return (L - q[mesh.dof("rx", n)]) / L, -q[mesh.dof("ry", n)] / L
 
 
-def critical_load(kind, n=16):
-    """P_cr [N] from ``[analysis] stability = true`` of a scene loaded to P = 1.2 P_E."""
-    P = 1.2 * euler_load(kind)
+def column_scene(kind, n, P, fix=CLAMP):
+    """An Euler column ("pinned" or "clamped_free", the clamp fixing ``fix``) of n elements
+    under an end load P [N], loaded in 12 steps with ``[analysis] stability = true``."""
     supports = ([{"at": "start", "fix": ["rx", "ry"]}, {"at": "end", "fix": ["ry"]}]
-                if kind == "pinned" else [{"at": "start", "fix": list(CLAMP)}])
-    scene = Scene.from_dict({
+                if kind == "pinned" else [{"at": "start", "fix": list(fix)}])
+    return Scene.from_dict({
         "belt": {"EA": EA, "EI": EI, "rhoA": 1.0},
         "path": {"kind": "line", "start": [0.0, 0.0], "end": [L, 0.0]},
         "mesh": {"elements": n},
@@ -80,8 +80,13 @@ def critical_load(kind, n=16):
         "load": [{"at": "end", "force": [-P, 0.0]}],
         "analysis": {"kind": "static", "load_steps": 12, "stability": True},
     })
+
+
+def critical_load(kind, n=16):
+    """P_cr [N] from the stability analysis of a column loaded to P = 1.2 P_E."""
+    P = 1.2 * euler_load(kind)
     with tempfile.TemporaryDirectory() as out:
-        result = run(scene, out=out)
+        result = run(column_scene(kind, n, P), out=out)
     return result.summary["stability"]["critical_load_factor"] * P
 
 

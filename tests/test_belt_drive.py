@@ -572,17 +572,34 @@ def test_stationary_speed_ratio_follows_creep_theory(stationary):
 @pytest.mark.xfail(strict=True, reason="limitation: the stationary analysis refuses the "
                    "default friction law \"vector\": the normal part of the relative velocity "
                    "locks the belt's distance from the pulleys in a steady state")
-def test_stationary_drive_with_the_vector_friction_law(tmp_path):
+def test_stationary_drive_with_the_vector_friction_law(tmp_path, stationary):
     """The stationary scene with eq 49 as written (friction from the whole relative
     velocity): in a steady state the normal relative velocity is v0 times the change of the
     gap along the belt, small, so the drive should be found as with the tangential law
     (omega_driven within 1e-3 rad/s of it, the torque equal to the load)."""
-    data = tomllib.loads((DATA / "belt_drive_stationary.toml").read_text())
+    data = stationary_scene_data()
     data["contact"]["friction"] = "vector"
-    data["mesh"]["file"] = str(ROOT / "meshes" / "paper_ale_40.vtu")
     result = sb.run(sb.Scene.from_dict(data), out=tmp_path)
     assert result.summary["pulleys"]["driven"]["torque"] == pytest.approx(2.0, rel=1e-7)
-    assert result.summary["pulleys"]["driven"]["omega"] == pytest.approx(11.99912, abs=1e-3)
+    assert result.summary["pulleys"]["driven"]["omega"] == pytest.approx(
+        stationary.summary["pulleys"]["driven"]["omega"], abs=1e-3)
+
+
+def test_stationary_drive_that_does_not_settle_says_what_to_raise(tmp_path):
+    """One active-set pass does not settle the stick/slip branches of this drive (three do):
+    the run fails with a message naming the key to raise, and its summary is on disk."""
+    data = stationary_scene_data()
+    data["analysis"]["active_set_passes"] = 1
+    with pytest.raises(sb.AnalysisFailed) as failure:
+        sb.run(sb.Scene.from_dict(data), out=tmp_path)
+    assert "active_set_passes (this run: 1)" in str(failure.value)
+    assert (tmp_path / "summary.json").exists()
+
+
+def stationary_scene_data():
+    data = tomllib.loads((DATA / "belt_drive_stationary.toml").read_text())
+    data["mesh"]["file"] = str(ROOT / "meshes" / "paper_ale_40.vtu")
+    return data
 
 
 # ---- 4./5. standard vs transport element, convergence (slow) -------------------------------

@@ -30,9 +30,11 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
 
-from skfem_belt import (BeltMesh, BeltModel, NodalLoad, Scene, Section, Support, line, run,
+from skfem_belt import (BeltMesh, BeltModel, NodalLoad, Section, Support, line, run,
                         solve_static)
 from skfem_belt.solvers.stability import lowest_eigenvalue
+
+from helpers import example
 
 EI = 1.0          # N m^2
 L = 1.0           # m
@@ -183,16 +185,7 @@ def tip_load_solution(k, n):
 def critical_load(kind, n, tmp_path, fix=CLAMP):
     """P_cr [N] from ``[analysis] stability = true``: load to 1.2 P_E in 12 steps."""
     P = 1.2 * euler_load(kind)
-    supports = ([{"at": "start", "fix": ["rx", "ry"]}, {"at": "end", "fix": ["ry"]}]
-                if kind == "pinned" else [{"at": "start", "fix": list(fix)}])
-    scene = Scene.from_dict({
-        "belt": {"EA": EA, "EI": EI, "rhoA": 1.0},
-        "path": {"kind": "line", "start": [0.0, 0.0], "end": [L, 0.0]},
-        "mesh": {"elements": n},
-        "support": supports,
-        "load": [{"at": "end", "force": [-P, 0.0]}],
-        "analysis": {"kind": "static", "load_steps": 12, "stability": True},
-    })
+    scene = example("verify_statics").column_scene(kind, n, P, fix)
     result = run(scene, out=tmp_path / f"{kind}_{n}_{len(fix)}")
     factor = result.summary["stability"]["critical_load_factor"]
     assert factor is not None and 0.75 < factor < 1.0

@@ -83,7 +83,9 @@ def _steady_drive(scene, model, v0, static, settings, info):
     try:
         v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings)
     except SolverError as err:
-        return static.final, info, f"stationary belt drive: {err}"
+        hint = (f"; more [analysis] active_set_passes (this run: {settings.max_passes}) may "
+                "settle them" if "unsettled" in str(err) else "")
+        return static.final, info, f"stationary belt drive: {err}{hint}"
     info["newton_iterations"] += count
     info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
     return z, info, None
