@@ -114,7 +114,6 @@ DISTANCE = 0.1 * np.pi            # centre distance [m]
 SINGLE_RUN_ABOVE = 60.0           # s: runs slower than this are not repeated
 
 
-
 def reference_plan(dt):
     """Per element: the reference (mesh label, dt) and its checks (mesh label, dt, what
     changes)."""

@@ -152,17 +152,28 @@ def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0, 
     return result
 
 
+def _converged(size, previous, tol):
+    """Is the error left after an update of ``size`` (after one of ``previous``) below tol?
+
+    With contraction rate rho = size / previous it is about size rho / (1 - rho) (quadratic
+    convergence: rho -> 0; a chord: rho constant)."""
+    rate = size / previous if previous else 1.0
+    return size <= tol or (rate < 0.5 and size * rate / (1.0 - rate) <= tol)
+
+
 def _semismooth(evaluate, x0, settings, scale, backtracks=12):
     """Newton on a piecewise-smooth residual with a backtracking line search on |R|_2."""
     x = np.array(x0, dtype=float)
     R, J = evaluate(x, True)
     norm = float(np.linalg.norm(R))
+    previous = None                    # size of the last update if it was a full step
     for k in range(1, settings.max_iterations + 1):
         lu = factorize(J)
         dx = lu.solve(-R)
         if not np.all(np.isfinite(dx)):
             return NewtonResult(x, False, k, np.inf, "the Newton update is not finite")
-        if float(np.max(np.abs(dx) / scale, initial=0.0)) <= settings.tol:
+        size = float(np.max(np.abs(dx) / scale, initial=0.0))
+        if _converged(size, previous, settings.tol):
             return NewtonResult(x + dx, True, k, norm, lu=lu, jacobians=k)
         step = 1.0
         for _ in range(backtracks):
@@ -174,6 +185,7 @@ def _semismooth(evaluate, x0, settings, scale, backtracks=12):
         else:
             return NewtonResult(x, False, k, norm, "the line search found no decrease of the "
                                 "residual", jacobians=k)
+        previous = size if step == 1.0 else None     # a damped step says nothing of the rate
         x, R, J, norm = x + step * dx, R_new, J_new, new_norm
     return NewtonResult(x, False, settings.max_iterations, norm,
                         f"no convergence in {settings.max_iterations} semi-smooth Newton "
@@ -202,10 +214,7 @@ def _newton(evaluate, x0, settings, scale, force_scale, lu):
                                 jacobians=jacobians)
         x += dx
         size = float(np.max(np.abs(dx) / scale, initial=0.0))
-        # the error left after this update: with contraction rate rho = size / previous it is
-        # about size rho / (1 - rho) (quadratic convergence: rho -> 0; a chord: rho constant)
-        rate = size / previous if previous else 1.0
-        if size <= settings.tol or (rate < 0.5 and size * rate / (1.0 - rate) <= settings.tol):
+        if _converged(size, previous, settings.tol):
             return NewtonResult(x, True, k, r, lu=lu, jacobians=jacobians)
         slow = previous is not None and size > settings.refresh_ratio * previous
         refresh = jacobians < settings.max_jacobians and (not settings.reuse or slow)
