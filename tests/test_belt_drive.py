@@ -17,8 +17,7 @@ c_c = 1e8 N/m^3, c_cT = 1e7 kg/(m^2 s), mu = 1.2; gravity 9.81 m/s^2 (w = rhoA g
 Runs are kept short (0.08-0.1 s, coarse meshes) except those marked slow.  Most runs use
 friction along the pulley tangent ([contact] friction = "tangential"); the vector law (the
 scenes' default, eq 49 as written) is checked by the angular-momentum balance, and the
-stationary analysis refuses it (a strict xfail documents that, and another an unexplained
-imbalance; see their reasons).
+stationary analysis refuses it (a strict xfail documents that).
 """
 import csv
 from pathlib import Path
@@ -501,22 +500,18 @@ def test_stationary_drive_torque_balance_and_tensions(stationary):
     assert T1 > T2 > 0.0
 
 
-@pytest.mark.xfail(strict=True, reason="unexplained: for the straight stress-free belt the "
-                   "control volume around the driven pulley closes to 1.3 % of the load "
-                   "(2.6e-2 N m), against 0.13 % for the belt stress-free when wrapped")
-def test_stationary_drive_control_volume_around_the_driven_pulley(stationary):
-    """The belt between the middles of the two spans (around the driven pulley) in steady
-    flow: the moments about the pulley centre of the cut forces N t - M_s n and moments M, of
-    the weight and of the pulley (-load) equal the outflow of angular momentum
-    rhoA v0^2 [(r - m) x r'] between the cuts.  With the wrapped configuration stress-free
-    (stress_free = "path") the imbalance was 2.5e-3 N m (0.13 % of the load; M_s from
-    differences of the bending moment): asserted 0.5 %."""
-    summary = stationary.summary
-    driven = summary["pulleys"]["driven"]
-    model, q, v, v0 = stationary.model, stationary.q, stationary.v, summary["v0"]
+def control_volume_imbalance(result, shift=0.0):
+    """Steady angular-momentum balance about the driven pulley's centre m of the belt between
+    two cuts, at the middles of the two spans moved by ``shift`` [m of reference length]: the
+    moments of the cut forces N t - M_s n and of the moments M, of the weight and of the
+    pulley (-load) against the outflow of angular momentum rhoA v0^2 [(r - m) x r'] between
+    the cuts.  Returns (left-hand side - outflow) [N m]; M_s = dM/ds from differences of the
+    bending moment over +-1e-4 m."""
+    summary = result.summary
+    model, q, v, v0 = result.model, result.q, result.v, summary["v0"]
     m = np.array([DISTANCE, 0.0])
     spans = [r for r in model.regions if r.kind == "span"]
-    cuts = [0.5 * (r.start + r.end) for r in spans]
+    cuts = [0.5 * (r.start + r.end) + shift for r in spans]
 
     def cross(a, b):
         return a[0] * b[1] - a[1] * b[0]
@@ -529,17 +524,57 @@ def test_stationary_drive_control_volume_around_the_driven_pulley(stationary):
         n = np.array([-t[1], t[0]])
         shear = (f["bending_moment"][2] - f["bending_moment"][0]) / 2e-4 / np.linalg.norm(a)
         force = f["axial_force"][1] * t - shear * n
-        return cross(r - m, force) + f["bending_moment"][1], rhoA_flux(r, a)
-
-    def rhoA_flux(r, a):
-        return RHOA * v0**2 * cross(r - m, a)
+        return cross(r - m, force) + f["bending_moment"][1], RHOA * v0**2 * cross(r - m, a)
 
     (moment_a, flux_a), (moment_b, flux_b) = cut(cuts[0]), cut(cuts[1])
     x = np.linspace(cuts[0], cuts[1], 20001)
     f = model.fields(q, x, v, None, v0)
     weight = np.trapezoid(RHOA * (-G) * (f["rx"] - m[0]), x)
-    balance = moment_b - moment_a + weight - driven["torque"] - (flux_b - flux_a)
-    assert abs(balance) < 5e-3 * 2.0
+    return (moment_b - moment_a + weight - summary["pulleys"]["driven"]["torque"]
+            - (flux_b - flux_a))
+
+
+# the benchmark's mesh family (benchmarks/belt_drive.py): wrap / span element sizes [m]
+REFINED = {"fine": {"contact_size": 0.01, "span_size": 0.0525},
+           "finer": {"contact_size": 0.005, "span_size": 0.025},
+           "finest": {"contact_size": 0.0025, "span_size": 0.0125}}
+
+
+@pytest.fixture(scope="module")
+def stationary_refined(tmp_path_factory):
+    """The stationary scene on the three meshes of ``REFINED`` (78, 158, 316 elements)."""
+    out = {}
+    for name, mesh in REFINED.items():
+        data = stationary_scene_data()
+        data["mesh"] = dict(mesh)
+        out[name] = sb.run(sb.Scene.from_dict(data), out=tmp_path_factory.mktemp(name))
+    return out
+
+
+def test_stationary_drive_control_volume_around_the_driven_pulley(stationary_refined):
+    """The control volume around the driven pulley (``control_volume_imbalance``) closes, up
+    to a discretisation error of the cut forces that falls at second order.
+
+    Why an error at all: the straight stress-free belt bends onto and off the pulleys
+    (M = EI / r_b = 0.64 N m on the wraps), and in the spans the moment decays over
+    sqrt(EI / N) = 0.035-0.045 m (N = 31-55 N).  The cut forces are pointwise derivatives of
+    the discrete solution (the shear M_s differentiates the bending moment), whose error in
+    that boundary layer the weak form does not control; so the imbalance changes with where
+    the cut falls relative to the nodes.  Measured, max |imbalance| over cuts moved by
+    0, +-0.01, +-0.02, +-0.04 m: 0.14 N m on the paper's 40-element mesh (spans of 0.1 m
+    elements; 0.026 N m with the cuts at the span middles), and on the refined meshes
+    0.097, 0.028, 0.0073 N m: a factor 3.5 and 3.8 per halving, while omega_driven stays
+    within 2.4e-4 rad/s.  (With the wrapped configuration stress-free there is no boundary
+    layer: 2.5e-3 N m on the 40-element mesh.)  Asserted: each refinement gains a factor 3
+    (order > 1.5) and the finest mesh closes to 0.5 % of the 2 N m load."""
+    shifts = (-0.04, -0.02, -0.01, 0.0, 0.01, 0.02, 0.04)
+    worst = [max(abs(control_volume_imbalance(stationary_refined[name], s)) for s in shifts)
+             for name in REFINED]
+    assert worst[1] < worst[0] / 3.0
+    assert worst[2] < worst[1] / 3.0
+    assert worst[2] < 5e-3 * 2.0
+    omegas = [stationary_refined[name].summary["pulleys"]["driven"]["omega"] for name in REFINED]
+    assert np.ptp(omegas) < 1e-3
 
 
 def test_stationary_speed_ratio_follows_creep_theory(stationary):
@@ -571,18 +606,22 @@ def test_stationary_speed_ratio_follows_creep_theory(stationary):
 
 @pytest.mark.xfail(strict=True, reason="limitation: the stationary analysis refuses the "
                    "default friction law \"vector\": the normal part of the relative velocity "
-                   "locks the belt's distance from the pulleys in a steady state")
-def test_stationary_drive_with_the_vector_friction_law(tmp_path, stationary):
+                   "makes friction forces of the size of F_N and Newton finds no steady state")
+def test_stationary_drive_with_the_vector_friction_law(tmp_path):
     """The stationary scene with eq 49 as written (friction from the whole relative
-    velocity): in a steady state the normal relative velocity is v0 times the change of the
-    gap along the belt, small, so the drive should be found as with the tangential law
-    (omega_driven within 1e-3 rad/s of it, the torque equal to the load)."""
+    velocity).  In a steady state the normal relative velocity is v0 times the change of the
+    gap along the belt: at the tangential law's steady state it is 1e-4 to 2e-2 m/s, larger
+    than the tangential slip in the adhesion arcs, and c_cT A_c = 8e3 N s/m turns it into
+    forces of the order of F_N (it saturates 22 of the 56 points in contact).  The same scene
+    run dynamically (dt = 5e-4, rho_inf = 0.8, from rest) averages omega_driven = 11.9667
+    rad/s over 4-5 s (torque 1.995 N m, still settling: 11.9650 over 3-4 s), 8e-3 above the
+    tangential law: the stationary solve should find that within 2e-3 rad/s, with the
+    torque equal to the load."""
     data = stationary_scene_data()
     data["contact"]["friction"] = "vector"
     result = sb.run(sb.Scene.from_dict(data), out=tmp_path)
     assert result.summary["pulleys"]["driven"]["torque"] == pytest.approx(2.0, rel=1e-7)
-    assert result.summary["pulleys"]["driven"]["omega"] == pytest.approx(
-        stationary.summary["pulleys"]["driven"]["omega"], abs=1e-3)
+    assert result.summary["pulleys"]["driven"]["omega"] == pytest.approx(11.9667, abs=2e-3)
 
 
 def test_stationary_drive_that_does_not_settle_says_what_to_raise(tmp_path):

@@ -77,9 +77,10 @@ def _steady_drive(scene, model, v0, static, settings, info):
     if contact is not None and contact.vector_law:
         return static.final, info, (
             'the stationary belt drive needs [contact] friction = "tangential": with eq 49 '
-            "as written the normal part of the relative velocity enters the friction force, "
-            "and in a steady state it locks the belt's distance from the pulleys (the "
-            "steady equations have no isolated solution); dynamic runs have no such limit")
+            "as written the normal part of the relative velocity (v0 times the slope of the "
+            "gap along the belt) makes friction forces of the size of the contact forces in a "
+            "steady state, and Newton finds no steady state from the static one or from the "
+            "tangential law's; dynamic runs have no such limit")
     try:
         v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings)
     except SolverError as err:
