@@ -38,6 +38,8 @@ R + H + margin of a point are checked (a k-d tree over pulley centres, kept whil
 moved more than a quarter of the margin).  The loops themselves are compiled
 (``compiled.roll_contact``).
 """
+from contextlib import contextmanager
+
 import numpy as np
 from scipy.spatial import cKDTree
 
@@ -75,6 +77,18 @@ class RollContact:
         self.margin = margin
         self.hysteresis = float(hysteresis)
         self.first_dof = None
+
+    @contextmanager
+    def friction_law(self, friction):
+        """Evaluate with the reading ``friction`` of eq 49 ("vector" or "tangential") inside
+        the block: a solver can start the vector law from the tangential law's solution."""
+        if friction not in ("vector", "tangential"):
+            raise ValueError(f"friction must be 'vector' or 'tangential', got {friction!r}")
+        saved, self.vector_law = self.vector_law, friction == "vector"
+        try:
+            yield self
+        finally:
+            self.vector_law = saved
 
     # --- term protocol ---------------------------------------------------------------------
     def blocks(self, model):

@@ -16,8 +16,8 @@ c_c = 1e8 N/m^3, c_cT = 1e7 kg/(m^2 s), mu = 1.2; gravity 9.81 m/s^2 (w = rhoA g
 
 Runs are kept short (0.08-0.1 s, coarse meshes) except those marked slow.  Most runs use
 friction along the pulley tangent ([contact] friction = "tangential"); the vector law (the
-scenes' default, eq 49 as written) is checked by the angular-momentum balance, and the
-stationary analysis refuses it (a strict xfail documents that).
+scenes' default, eq 49 as written) is checked by the angular-momentum balance and by the
+stationary drive against a long dynamic run.
 """
 import csv
 from pathlib import Path
@@ -604,24 +604,32 @@ def test_stationary_speed_ratio_follows_creep_theory(stationary):
     assert 0.5 < measured / slip < 2.0
 
 
-@pytest.mark.xfail(strict=True, reason="limitation: the stationary analysis refuses the "
-                   "default friction law \"vector\": the normal part of the relative velocity "
-                   "makes friction forces of the size of F_N and Newton finds no steady state")
-def test_stationary_drive_with_the_vector_friction_law(tmp_path):
-    """The stationary scene with eq 49 as written (friction from the whole relative
-    velocity).  In a steady state the normal relative velocity is v0 times the change of the
-    gap along the belt: at the tangential law's steady state it is 1e-4 to 2e-2 m/s, larger
-    than the tangential slip in the adhesion arcs, and c_cT A_c = 8e3 N s/m turns it into
-    forces of the order of F_N (it saturates 22 of the 56 points in contact).  The same scene
-    run dynamically (dt = 5e-4, rho_inf = 0.8, from rest) averages omega_driven = 11.9667
-    rad/s over 4-5 s (torque 1.995 N m, still settling: 11.9650 over 3-4 s), 8e-3 above the
-    tangential law: the stationary solve should find that within 2e-3 rad/s, with the
-    torque equal to the load."""
+@pytest.fixture(scope="module")
+def stationary_vector(tmp_path_factory):
+    """The stationary scene with eq 49 as written ([contact] friction = "vector")."""
     data = stationary_scene_data()
     data["contact"]["friction"] = "vector"
-    result = sb.run(sb.Scene.from_dict(data), out=tmp_path)
-    assert result.summary["pulleys"]["driven"]["torque"] == pytest.approx(2.0, rel=1e-7)
-    assert result.summary["pulleys"]["driven"]["omega"] == pytest.approx(11.9667, abs=2e-3)
+    return sb.run(sb.Scene.from_dict(data), out=tmp_path_factory.mktemp("stationary_vector"))
+
+
+def test_stationary_drive_with_the_vector_friction_law(stationary_vector, stationary):
+    """The stationary scene with eq 49 as written (friction from the whole relative velocity).
+
+    In a steady state the normal relative velocity is v0 times the slope of the gap along
+    the belt: at the tangential law's steady state 1e-4 to 2e-2 m/s, more than the tangential
+    slip in the adhesion arcs, and c_cT A_c = 8e3 N s/m makes forces of the size of F_N of
+    it.  So the state differs from the tangential law's, and the analysis solves it by
+    semi-smooth Newton on the vector law from there.  Measured: omega_driven = 11.96588
+    rad/s (tangential law 11.95842), v0 = 1.249919 m/s, in 0.2-0.5 s; on the benchmark's
+    78 / 158 / 316-element meshes 11.96569, 11.96587, 11.96587.  The same scene run
+    dynamically (the scene's dt = 2e-3 and rho_inf = 0.8 at dt = 5e-4, from rest) averages
+    11.9667 rad/s over 4-5 s, still settling (11.9650 over 3-4 s); the slow test below
+    compares with such a run.  Asserted: the torque balance to 1e-7, omega within 2e-3 of
+    that dynamic mean, and above the tangential law's by more than 5e-3."""
+    driven = stationary_vector.summary["pulleys"]["driven"]
+    assert driven["torque"] == pytest.approx(2.0, rel=1e-7)
+    assert driven["omega"] == pytest.approx(11.9667, abs=2e-3)
+    assert driven["omega"] > stationary.summary["pulleys"]["driven"]["omega"] + 5e-3
 
 
 def test_stationary_drive_that_does_not_settle_says_what_to_raise(tmp_path):
@@ -634,6 +642,20 @@ def test_stationary_drive_that_does_not_settle_says_what_to_raise(tmp_path):
     assert "active_set_passes (this run: 1)" in str(failure.value)
     assert (tmp_path / "summary.json").exists()
 
+
+
+def test_stationary_vector_drive_that_fails_names_its_start(tmp_path):
+    """With one active-set pass the tangential start of the vector law is too far off (the
+    line search of the semi-smooth finish stalls): the message says where the solve started
+    and which key to raise, and the summary is on disk."""
+    data = stationary_scene_data()
+    data["contact"]["friction"] = "vector"
+    data["analysis"]["active_set_passes"] = 1
+    with pytest.raises(sb.AnalysisFailed) as failure:
+        sb.run(sb.Scene.from_dict(data), out=tmp_path)
+    assert "tangential friction law's steady state" in str(failure.value)
+    assert "active_set_passes (this run: 1)" in str(failure.value)
+    assert (tmp_path / "summary.json").exists()
 
 def stationary_scene_data():
     data = tomllib.loads((DATA / "belt_drive_stationary.toml").read_text())
@@ -773,18 +795,20 @@ def long_runs(tmp_path_factory):
     spans (the mesh is fixed in space: these are spatial points): to 3 s with the stress-free
     curvature of the wraps as in the stationary scene ("path"), and to 5 s with it released
     to straight (its torsional oscillation decays more slowly: amplitude 0.2 rad/s at 3 s,
-    0.04 at 5 s)."""
+    0.04 at 5 s), and the released one again with eq 49 as written ("vector")."""
     out = {}
-    for stress_free, t_end in (("path", 3.0), ("released", 5.0)):
-        data = paper("ale", load_torque=2.0, friction="tangential", stress_free=stress_free,
+    for name, stress_free, friction, t_end in (("path", "path", "tangential", 3.0),
+                                               ("released", "released", "tangential", 5.0),
+                                               ("vector", "released", "vector", 5.0)):
+        data = paper("ale", load_torque=2.0, friction=friction, stress_free=stress_free,
                      analysis={"t_end": t_end})
         model = sb.build_model(sb.Scene.from_dict(data))
         spans = [r for r in model.regions if r.kind == "span"]
         data["probe"] = [{"name": name, "at": 0.5 * (r.start + r.end),
                           "quantities": ["axial_force"]}
                          for name, r in zip(("lower", "upper"), spans)]
-        result = sb.run(sb.Scene.from_dict(data), out=tmp_path_factory.mktemp(stress_free))
-        out[stress_free] = (result, read_history(result.extra["history"]))
+        result = sb.run(sb.Scene.from_dict(data), out=tmp_path_factory.mktemp(name))
+        out[name] = (result, read_history(result.extra["history"]))
     return out
 
 
@@ -824,3 +848,24 @@ def test_stationary_drive_matches_the_long_dynamic_run(long_runs, stationary):
     result, h = long_runs["released"]
     omega = window_mean(h["t"], h["driven.omega"], 4.0, 5.0)
     assert stationary.summary["pulleys"]["driven"]["omega"] == pytest.approx(omega, abs=5e-3)
+
+
+@pytest.mark.slow
+def test_stationary_drive_with_the_vector_law_matches_the_long_dynamic_run(long_runs,
+                                                                         stationary_vector):
+    """The vector friction law: the stationary analysis against the same scene run from rest
+    to 5 s.  omega_driven against the dynamic run's mean over 4-5 s, to 2e-3 rad/s (the
+    torsional oscillation still decays); the transport speed against the dynamic run's v0
+    (prescribed, following the driver) plus the drift rate of its configuration through the
+    mesh over 4-5 s (tangential_displacement), to 10 % of that drift.  Measured: omega
+    11.96588 against 11.96650 (11.96494 over 3-4 s); v0 1.249919 against 1.254529 - 0.004516
+    = 1.250013 m/s (2 % of the drift)."""
+    result, h = long_runs["vector"]
+    t = h["t"]
+    omega = window_mean(t, h["driven.omega"], 4.0, 5.0)
+    late = (t >= 4.0) & (t <= 5.0)
+    drift = np.polyfit(t[late], h["tangential_displacement"][late], 1)[0]
+    v0_dynamic = result.model.speed(5.0)[0]
+    summary = stationary_vector.summary
+    assert summary["pulleys"]["driven"]["omega"] == pytest.approx(omega, abs=2e-3)
+    assert summary["v0"] == pytest.approx(v0_dynamic + drift, abs=0.1 * abs(drift))

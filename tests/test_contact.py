@@ -381,6 +381,35 @@ def test_single_point_friction_is_creep_bounded_by_coulomb(v0, shift, law):
     assert any(slipping) and not all(slipping)
 
 
+
+def test_friction_law_switches_the_reading_of_eq_49_inside_a_block_only():
+    """``RollContact.friction_law``: inside the block the other reading of eq 49 acts (at the
+    single point with the centre moving into the belt, the vector law's friction has the
+    normal part that the tangential law leaves out); after it, and after an error inside
+    it, the contact's own law is back; a name that is no law is refused."""
+    delta, omega, t, shift = 2e-5, 2.0, 0.5, (0.1, 5e-5)
+    model, contact = straight_belt([pressed_pulley(delta, omega, shift)], None, "vector")
+    q = model.initial()
+    v = translating(model, RADIUS * omega + shift[0] - 5e-5)
+    F_N = C_C * AREA * delta
+
+    def friction():
+        return -resultant(model, model.evaluate(q, v, None, t)[0]) - np.array([0.0, -F_N])
+
+    vector = friction()
+    with contact.friction_law("tangential"):
+        assert friction() == pytest.approx(expected_friction((5e-5, 5e-5), F_N, "tangential")[0],
+                                           rel=1e-9, abs=1e-9)
+    assert friction() == pytest.approx(vector, rel=1e-12)
+    assert vector == pytest.approx(expected_friction((5e-5, 5e-5), F_N, "vector")[0], rel=1e-9)
+    with pytest.raises(RuntimeError):
+        with contact.friction_law("tangential"):
+            raise RuntimeError("inside")
+    assert contact.vector_law
+    with pytest.raises(ValueError, match="friction must be"):
+        with contact.friction_law("coulomb"):
+            pass
+
 def at_point(contact, code, direction=(1.0, 0.0)):
     """Branches: the pair (point 1 = x 0.375, the only pulley) frozen on ``code`` (a slip of
     the vector law held along ``direction``), all others off."""

@@ -4,7 +4,8 @@ A span or loop: static state, then continuation in the transport speed up to v0,
 a critical speed.  A belt drive: static state, then straight to the steady state at the
 final speeds and loads (``_steady_drive``): free pulleys turn at the angular velocity their
 torque balance asks for, and the transport speed is the one at which nothing drifts through
-the mesh: v0 in summary.json is that speed, v0_prescribed the scene's.
+the mesh: v0 in summary.json is that speed, v0_prescribed the scene's.  The vector friction
+law (eq 49 as written) starts from the tangential law's steady state.
 """
 import numpy as np
 
@@ -74,18 +75,27 @@ def _steady_drive(scene, model, v0, static, settings, info):
     if model.transport is None or gauge is None:
         return static.final, info, ("a stationary belt drive needs transport elements "
                                     "([transport]) on a closed belt held only by its pulleys")
-    if contact is not None and contact.vector_law:
-        return static.final, info, (
-            'the stationary belt drive needs [contact] friction = "tangential": with eq 49 '
-            "as written the normal part of the relative velocity (v0 times the slope of the "
-            "gap along the belt) makes friction forces of the size of the contact forces in a "
-            "steady state, and Newton finds no steady state from the static one or from the "
-            "tangential law's; dynamic runs have no such limit")
+    passes = f"[analysis] active_set_passes (this run: {settings.max_passes})"
+    hint = None
     try:
-        v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings)
+        if contact is not None and contact.vector_law:
+            # eq 49 as written: its normal part (v0 times the slope of the gap) makes friction
+            # forces of the size of the contact forces, and Newton on frozen branches from the
+            # static state wanders off; the tangential law's steady state (settled or not) is
+            # close, and semi-smooth Newton on the vector law converges from there
+            with contact.friction_law("tangential"):
+                v_start, z_start, count = zero_drift_speed(model, static.final, v0, gauge,
+                                                           settings, settled=False)
+            info["newton_iterations"] += count
+            hint = (" (from the tangential friction law's steady state as a start; more "
+                    f"{passes} may bring that start closer)")
+            v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings,
+                                                  start=(z_start, v_start))
+        else:
+            v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings)
     except SolverError as err:
-        hint = (f"; more [analysis] active_set_passes (this run: {settings.max_passes}) may "
-                "settle them" if "unsettled" in str(err) else "")
+        if hint is None:
+            hint = f"; more {passes} may settle them" if "unsettled" in str(err) else ""
         return static.final, info, f"stationary belt drive: {err}{hint}"
     info["newton_iterations"] += count
     info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)

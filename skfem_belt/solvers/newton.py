@@ -135,7 +135,7 @@ def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0, 
         if np.allclose(found, active, rtol=0.0, atol=settings.branch_tol):
             return result
         active, x, lu = found, result.x, result.lu
-    final = _semismooth(lambda y, jac: evaluate(y, jac, None), result.x, settings, scale)
+    final = semismooth(lambda y, jac: evaluate(y, jac, None), result.x, settings, scale)
     final.iterations += iterations
     final.jacobians += jacobians
     final.passes = settings.max_passes + 1
@@ -161,8 +161,10 @@ def _converged(size, previous, tol):
     return size <= tol or (rate < 0.5 and size * rate / (1.0 - rate) <= tol)
 
 
-def _semismooth(evaluate, x0, settings, scale, backtracks=12):
-    """Newton on a piecewise-smooth residual with a backtracking line search on |R|_2."""
+def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12):
+    """Newton on a piecewise-smooth residual with a backtracking line search on |R|_2;
+    ``evaluate(x, jacobian)`` returns (R, J).  The finisher of ``newton``, and a solver of
+    its own from a start near the solution."""
     x = np.array(x0, dtype=float)
     R, J = evaluate(x, True)
     norm = float(np.linalg.norm(R))

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .newton import NewtonSettings, SolverError, newton
+from .newton import NewtonSettings, SolverError, newton, semismooth
 from .statics import Path
 from .stability import locate_crossing, lowest_eigenvalue
 
@@ -118,7 +118,8 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
     return path
 
 
-def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0, stick=True):
+def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0, stick=True,
+                     start=None, settled=True):
     """The transport speed at which a belt drive is truly stationary, and its state.
 
     With friction, a steady state of the transport element exists only if the material
@@ -127,7 +128,12 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0
     equation that goes with it holds the ``gauge`` node at its reference position along the
     belt (its spring is then unloaded): a bordered Newton system whose extra column, dR/dv0,
     is a finite difference (speed factor 1: prescribed pulley speeds at their final values;
-    load torques at ``torque`` times theirs).  Returns (v0, z, Newton iterations).
+    load torques at ``torque`` times theirs).  From the static state ``z0`` the solve runs on
+    frozen contact branches, every point in contact sticking at first (``stick``); given
+    ``start`` = (z, v0) of a nearby steady state (another friction law's), semi-smooth Newton
+    on the law itself runs from there instead.  ``settled=False`` accepts a state solved on
+    frozen branches that the law would still change (a start for another solve).  Returns
+    (v0, z, Newton iterations).
     """
     n = model.n
     rows = model.pattern.reduced[gauge.dofs]
@@ -157,13 +163,16 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0
         return model.stationary_branches(z, v0=v, torque=torque, previous=previous)
 
     scale = np.append(model.dof_scale, max(abs(v0), 1e-3))
-    z0 = model.stationary_guess(z0, v0=v0, torque=torque)      # pulleys rolling with the belt
-    start = model.stationary_branches(z0, v0=v0, torque=torque, stick=stick)
-    result = newton(evaluate, np.append(z0, v0), settings, scale, model.force_scale,
-                    branches=branches, active=start)
+    if start is not None:
+        result = semismooth(evaluate, np.append(*start), settings, scale)
+    else:
+        z0 = model.stationary_guess(z0, v0=v0, torque=torque)  # pulleys rolling with the belt
+        active = model.stationary_branches(z0, v0=v0, torque=torque, stick=stick)
+        result = newton(evaluate, np.append(z0, v0), settings, scale, model.force_scale,
+                        branches=branches, active=active)
     if not result.converged:
         raise SolverError(f"no drift-free steady state ({result.reason})")
-    if not result.settled:
+    if settled and not result.settled:
         raise SolverError(f"no drift-free steady state: {result.reason}")
     z, v = split(result.x)
     return float(v), z, result.iterations
