@@ -58,6 +58,12 @@ def _dot(a, b):
     return np.einsum("...i,...i->...", a, b)
 
 
+def _is_vector_law(friction):
+    if friction not in ("vector", "tangential"):
+        raise ValueError(f"friction must be 'vector' or 'tangential', got {friction!r}")
+    return friction == "vector"
+
+
 class RollContact:
     """Contact between the belt of a model and the pulleys of a ``pulleys.Pulleys`` term."""
 
@@ -69,9 +75,7 @@ class RollContact:
     def __init__(self, pulleys, c_c, c_cT, mu, friction="vector", margin=None, hysteresis=1e-3):
         if not (c_c > 0 and c_cT >= 0 and mu >= 0 and 0 <= hysteresis < 1):
             raise ValueError("contact needs c_c > 0, c_cT >= 0, mu >= 0, 0 <= hysteresis < 1")
-        if friction not in ("vector", "tangential"):
-            raise ValueError(f"friction must be 'vector' or 'tangential', got {friction!r}")
-        self.vector_law = friction == "vector"
+        self.vector_law = _is_vector_law(friction)
         self.pulleys = pulleys
         self.c_c, self.c_cT, self.mu = float(c_c), float(c_cT), float(mu)
         self.margin = margin
@@ -82,9 +86,7 @@ class RollContact:
     def friction_law(self, friction):
         """Evaluate with the reading ``friction`` of eq 49 ("vector" or "tangential") inside
         the block: a solver can start the vector law from the tangential law's solution."""
-        if friction not in ("vector", "tangential"):
-            raise ValueError(f"friction must be 'vector' or 'tangential', got {friction!r}")
-        saved, self.vector_law = self.vector_law, friction == "vector"
+        saved, self.vector_law = self.vector_law, _is_vector_law(friction)
         try:
             yield self
         finally:
