@@ -71,9 +71,5 @@ class PiecewiseLinear:
         return self._cumulative[k] + 0.5 * (y[k] + yt) * (t - tt[k])
 
     @property
-    def is_constant(self):
-        return len(set(self.values)) == 1
-
-    @property
     def final(self):
         return self.values[-1]
