@@ -38,10 +38,10 @@ the error at 0.3, 0.6 and 1.0 s.
    transport scene as committed, one when a run takes over a minute), the process's CPU time
    over the same call (less sensitive to other load on the shared machine), the time loop alone
    (summary.json ``wall_time_s``), steps, Newton iterations, steps shorter than dt away from the
-   scene's kinks (the integrator halved them), attempts the integrator rejected, accepted steps
-   whose contact branches had not settled (both counted by wrapping ``solvers.dynamics._step``,
-   which changes nothing it computes), and the errors above.  A run that stops is recorded
-   with its message.
+   scene's kinks (the integrator halved them), attempts the integrator rejected and of them
+   those whose contact branches had not settled, the integrator's statistics (summary.json
+   ``stats``: factorisations, solves, time in assembly, factorisation and solves), and the
+   errors above.  A run that stops is recorded with its message.
 3. The stationary belt drive: ``[analysis] kind = "stationary"`` of the transport scene with the
    driven pulley loaded by ``load_torque = 2.0`` N m; its wall time (median of 3) and
    ``summary["pulleys"]["driven"]``.  The scene's own settings first, then variants (the other
@@ -89,7 +89,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 import skfem_belt as sb  # noqa: E402
-import skfem_belt.solvers.dynamics as dynamics  # noqa: E402
+from skfem_belt.overrides import apply_overrides  # noqa: E402
 from machine import describe  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
@@ -162,20 +162,14 @@ PACKAGE_HASH = package_hash(PACKAGE_FILES)
 # ---- scenes and runs ---------------------------------------------------------------------------
 
 def scene_data(element, mesh="paper", dt=None, t_end=None, stress_free=None, friction=None):
-    """The scene's TOML as a dict with the given changes (None: the scene's own value)."""
-    data = tomllib.loads(SCENE_TEXT[element])
+    """The scene's TOML as a dict with the given changes (None: the scene's own value), set
+    as ``skfem-belt run --set`` sets them."""
     table = MESHES[element][mesh]
-    if table is not None:
-        data["mesh"] = dict(table)
-    if dt is not None:
-        data["analysis"]["dt"] = dt
-    if t_end is not None:
-        data["analysis"]["t_end"] = t_end
-    if stress_free is not None:
-        data["path"]["stress_free"] = stress_free
-    if friction is not None:
-        data["contact"]["friction"] = friction
-    return data
+    changes = {"mesh": dict(table) if table is not None else None, "analysis.dt": dt,
+               "analysis.t_end": t_end, "path.stress_free": stress_free,
+               "contact.friction": friction}
+    return apply_overrides(tomllib.loads(SCENE_TEXT[element]),
+                           [(key, value) for key, value in changes.items() if value is not None])
 
 
 def scene_setting(element, table, key, default=None):
@@ -201,34 +195,6 @@ def run_name(element, mesh, dt, suffix=""):
     return f"{element}_{mesh}_dt{dt:g}{suffix}"
 
 
-class StepAudit:
-    """Counts what ``solvers.dynamics._step`` returns (it is wrapped; results pass unchanged):
-    attempts, Newton failures, and results on contact branches that did not settle."""
-
-    def __init__(self):
-        self.calls, self.failed, self.unsettled, self.law_residual = 0, 0, 0, 0.0
-
-    def __enter__(self):
-        self.original = dynamics._step
-
-        def step(*args, **kwargs):
-            result = self.original(*args, **kwargs)
-            self.calls += 1
-            if not result.converged:
-                self.failed += 1
-            elif not getattr(result, "settled", True):
-                self.unsettled += 1
-                self.law_residual = max(self.law_residual, getattr(result, "law_residual", 0.0))
-            return result
-
-        dynamics._step = step
-        return self
-
-    def __exit__(self, *exc):
-        dynamics._step = self.original
-        return False
-
-
 def read_history(path, columns=("t", "dt", "newton_iterations", "driven.omega",
                                 "tangential_displacement")):
     with open(path) as f:
@@ -237,20 +203,18 @@ def read_history(path, columns=("t", "dt", "newton_iterations", "driven.omega",
 
 
 def run_once(scene, workdir):
-    """One ``sb.run`` into a temporary folder (deleted): wall, CPU, result, failure, audit,
-    history."""
+    """One ``sb.run`` into a temporary folder (deleted): wall, CPU, result, failure, history."""
     out = Path(tempfile.mkdtemp(prefix="run_", dir=workdir))
     try:
-        with StepAudit() as audit:
-            load = os.getloadavg()[0]
-            c0, t0 = time.process_time(), time.perf_counter()
-            try:
-                result, failure = sb.run(scene, out=out), None
-            except sb.AnalysisFailed as err:
-                result, failure = err.result, str(err)
-            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        load = os.getloadavg()[0]
+        c0, t0 = time.process_time(), time.perf_counter()
+        try:
+            result, failure = sb.run(scene, out=out), None
+        except sb.AnalysisFailed as err:
+            result, failure = err.result, str(err)
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         history = read_history(out / "history.csv") if (out / "history.csv").exists() else {}
-        return dict(wall=wall, cpu=cpu, load=load, result=result, failure=failure, audit=audit,
+        return dict(wall=wall, cpu=cpu, load=load, result=result, failure=failure,
                     history=history)
     finally:
         shutil.rmtree(out, ignore_errors=True)
@@ -267,14 +231,13 @@ def run_case(name, element, mesh, dt, t_end, repeats, workdir, stress_free=None,
         if r["failure"] or (i == 0 and r["wall"] > SINGLE_RUN_ABOVE):
             break
     first = runs[0]
-    result, h, audit = first["result"], first["history"], first["audit"]
+    result, h = first["result"], first["history"]
     summary = result.summary
+    stats = summary["stats"]
     steps = int(summary.get("steps", 0))
     stops = np.array(sorted(set(result.model.breakpoints()) | {t_end}))
     at_stop = np.any(np.abs(h["t"][:, None] - stops[None, :]) < 1e-9, axis=1)
     short = (h["dt"] < 0.99 * dt) & (h["dt"] > 0) & ~at_stop
-    rejected = audit.calls - steps
-    rejected_unsettled = max(0, rejected - audit.failed)     # unsettled results the loop refused
     same = [r for r in runs[1:] if len(r["history"].get("t", [])) == len(h["t"])]
     rec = dict(
         name=name, element=element, mesh=mesh, dt=dt, t_end=t_end, stress_free=stress_free,
@@ -290,18 +253,17 @@ def run_case(name, element, mesh, dt, t_end, repeats, workdir, stress_free=None,
         converged=first["failure"] is None, failure=first["failure"],
         t_reached=float(summary.get("t", h["t"][-1] if len(h.get("t", [])) else 0.0)),
         steps=steps, iterations=int(summary.get("newton_iterations", 0)),
-        cut_steps=int(np.count_nonzero(short)), rejected=rejected,
-        newton_failures=audit.failed, unsettled_rejected=rejected_unsettled,
-        unsettled_accepted=max(0, audit.unsettled - rejected_unsettled),
-        law_residual=audit.law_residual,
+        cut_steps=int(np.count_nonzero(short)), rejected=stats["rejected_steps"],
+        newton_failures=stats["rejections"].get("newton", 0),
+        unsettled_rejected=stats["rejections"].get("unsettled", 0), stats=stats,
         repeat_difference=max((float(np.max(np.abs(r["history"]["driven.omega"]
                                                    - h["driven.omega"]))) for r in same),
                               default=None),
         history=h, profile={k: np.asarray(result.profile[k]) for k in PROFILE_COLUMNS})
     log(f"  {name}: {rec['elements']} elements, dt = {dt:g}: sb.run {rec['wall']:.2f} s "
         f"({', '.join(f'{w:.2f}' for w in rec['walls'])}), {steps} steps, "
-        f"{rec['iterations']} iterations, {rejected} rejected, {rec['unsettled_accepted']} "
-        f"accepted unsettled"
+        f"{rec['iterations']} iterations, {rec['rejected']} rejected "
+        f"({rec['unsettled_rejected']} unsettled)"
         + ("" if rec["converged"] else f", STOPPED at t = {rec['t_reached']:.4g}: {rec['failure']}"))
     return rec
 
@@ -312,7 +274,7 @@ META_KEYS = ("name", "element", "mesh", "dt", "t_end", "config", "package", "pac
              "elements", "walls",
              "cpus", "solves", "loads", "wall", "cpu", "solve", "converged", "failure",
              "t_reached", "steps", "iterations", "cut_steps", "rejected", "newton_failures",
-             "unsettled_rejected", "unsettled_accepted", "law_residual")
+             "unsettled_rejected", "stats")
 HISTORY_COLUMNS = ("t", "dt", "newton_iterations", "driven.omega", "tangential_displacement")
 PROFILE_COLUMNS = ("x", "rx", "ry", "axial_force")
 
@@ -640,7 +602,7 @@ def f_or(x, fmt, missing="-"):
 def sweep_table(recs, errors, cross, finest, plan):
     times = plan["times"]
     head = ("| elements | dt [s] | sb.run wall [s] | runs | CPU [s] | time loop [s] | steps | "
-            "Newton it. | it./step | cut | rejected | unsettled accepted | max err [rad/s] | "
+            "Newton it. | it./step | cut | rejected | of them unsettled | max err [rad/s] | "
             "at t [s] | " + " | ".join(f"err({T:g})" for T in times)
             + " | late-mean err | max err vs finest mesh | max err vs other element's ref |")
     lines = [head, "|" + " --- |" * (head.count("|") - 1)]
@@ -651,7 +613,7 @@ def sweep_table(recs, errors, cross, finest, plan):
             f"| {r['elements']} | {r['dt']:g} | {r['wall']:.2f}{status} | {len(r['walls'])} | "
             f"{r['cpu']:.2f} | {r['solve']:.2f} | {r['steps']} | {r['iterations']} | "
             f"{r['iterations'] / max(r['steps'], 1):.1f} | {r['cut_steps']} | {r['rejected']} | "
-            f"{r['unsettled_accepted']} | {e['max']:.2e} | {e['t_max']:.3f} | "
+            f"{r['unsettled_rejected']} | {e['max']:.2e} | {e['t_max']:.3f} | "
             + " | ".join(f_or(e["at"][T], "+.1e") for T in times)
             + f" | {f_or(e['late'], '+.1e')} | {finest[r['name']]['max']:.2e} | "
             f"{cross[r['name']]['max']:.3f} |")
@@ -758,15 +720,15 @@ def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, err
     w("")
 
     w("## 1. References and how converged they are\n")
-    w("| run | role | elements | dt [s] | wall [s] | steps | Newton it. | rejected | unsettled "
-      "accepted | " + " | ".join(f"omega({T:g})" for T in plan["times"])
+    w("| run | role | elements | dt [s] | wall [s] | steps | Newton it. | rejected | of them "
+      "unsettled | " + " | ".join(f"omega({T:g})" for T in plan["times"])
       + f" | mean {plan['late'][0]:g}-{plan['late'][1]:g} s | cached |")
     w("|" + " --- |" * (11 + len(plan["times"])))
     for name, r in refs.items():
         role = ("reference" if reference[r["element"]] is r else
                 next(c["role"] for c in ref_checks if c["name"] == name))
         w(f"| {name} | {role} | {r['elements']} | {r['dt']:g} | {r['wall']:.1f} | {r['steps']} | "
-          f"{r['iterations']} | {r['rejected']} | {r['unsettled_accepted']} | "
+          f"{r['iterations']} | {r['rejected']} | {r['unsettled_rejected']} | "
           + " | ".join(f"{omega_at(r, T):.4f}" if T <= r["t_reached"] + 1e-12 else "-"
                        for T in plan["times"])
           + f" | {window_mean(r, *plan['late']):.4f} | "
@@ -820,8 +782,8 @@ def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, err
       "finest-mesh check run of section 1 (twice the reference's step); the last column against "
       "the other element's reference.  `cut`: steps shorter than dt away from the kinks of the "
       "scene's functions (the integrator halved the step); `rejected`: attempts the integrator "
-      "refused (Newton failed, or its contact branches did not settle and the integrator refused "
-      "that); `unsettled accepted`: steps accepted on unsettled branches; `runs`: timed repeats "
+      "refused (Newton failed, or its contact branches did not settle); `of them unsettled`: "
+      "those refused for unsettled branches (summary.json `stats`); `runs`: timed repeats "
       "(median shown); `time loop`: summary.json `wall_time_s` (without building the model and "
       "the final files and pictures).\n")
     for e in ELEMENTS:
@@ -962,10 +924,10 @@ def reading(sweeps, errors, target, standard):
             if r["element"] == e and not r["converged"]:
                 out.append(f"{e}, {r['elements']} elements, dt = {r['dt']:g}: stopped at "
                            f"t = {r['t_reached']:.4g} s ({r['failure']}).")
-    busy = [r for r in sweeps if r["rejected"] or r["unsettled_accepted"]]
+    busy = [r for r in sweeps if r["rejected"]]
     if busy:
-        out.append("Rejected attempts / steps accepted on unsettled branches: " + ", ".join(
-            f"{r['name']} {r['rejected']} / {r['unsettled_accepted']} (of {r['steps']} steps)"
+        out.append("Rejected attempts / of them on unsettled branches: " + ", ".join(
+            f"{r['name']} {r['rejected']} / {r['unsettled_rejected']} (of {r['steps']} steps)"
             for r in busy) + ".")
     out.append(f"Simulated seconds per wall second: the transport scene "
                f"{target['t_reached'] / target['wall']:.3f}, the standard scene "

@@ -95,7 +95,6 @@ import matplotlib  # noqa: E402
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-import skfem_belt.solvers.newton as newton_module  # noqa: E402
 from skfem_belt.mesh import BeltMesh  # noqa: E402
 from skfem_belt.model import BeltModel, Support  # noqa: E402
 from skfem_belt.path import line  # noqa: E402
@@ -504,39 +503,22 @@ def profile_run():
 
 
 def newton_record(settings=NewtonSettings()):
-    """The profiled run's Newton iterations: update sizes by iteration, factorisations, time.
-
-    Solves and factorisations are recorded by wrapping ``solvers.newton.factorize`` for the
-    duration of one run (``newton_variants`` times unwrapped runs).
+    """The profiled run's Newton iterations: update sizes by iteration (``Step.updates``, the
+    measure of Newton's convergence test), factorisations (the run's ``stats``), time
+    (``newton_variants`` times the same runs again).
     """
     p = PROFILE
     release = Release(DYN_ELEMENTS, SPEED * C, amplitude=p["amplitude"])
     steps = p["steps_per_period"] * p["periods"]
     t_end = p["periods"] * 2.0 * np.pi / release.omega
     scheme = Scheme.trapezoidal()
-    original, solves, factorizations, marks = newton_module.factorize, [], [0], []
-
-    class Recording:
-        def __init__(self, J):
-            factorizations[0] += 1
-            self.lu = original(J)
-
-        def solve(self, b):
-            x = self.lu.solve(b)
-            solves.append(float(np.max(np.abs(x))))
-            return x
-
-    newton_module.factorize = Recording
-    try:
-        last, iterations = release.run(scheme, steps, t_end, settings,
-                                       observer=lambda step: marks.append(len(solves)))
-    finally:
-        newton_module.factorize = original
-    bounds = [0] + marks
-    per_step = [solves[i:j] for i, j in zip(bounds[:-1], bounds[1:])]
+    per_step = []
+    last, iterations = release.run(scheme, steps, t_end, settings,
+                                   observer=lambda step: per_step.append(step.updates))
+    factorizations = last.stats.work.factorizations
     depth = max(len(x) for x in per_step)
     by_iteration = [[x[i] for x in per_step if len(x) > i] for i in range(depth)]
-    return dict(steps=steps, iterations=iterations / steps, factorizations=factorizations[0] / steps,
+    return dict(steps=steps, iterations=iterations / steps, factorizations=factorizations / steps,
                 state=release.nodal(last), release=release, settings=settings, t_end=t_end,
                 median=[float(np.median(v)) for v in by_iteration],
                 largest=[float(np.max(v)) for v in by_iteration],
@@ -881,7 +863,7 @@ than absolute values.
 def newton_table(variants):
     """Markdown: Newton iterations of the profiled run, default and (if available) reuse."""
     lines = ["| Newton settings | iterations/step | factorisations/step | ms/step | "
-             "max abs(dx) [m] by iteration: median / largest (steps that reached it) |",
+             "max abs(dx_i) / scale_i by iteration: median / largest (steps that reached it) |",
              "|---|---:|---:|---:|---|"]
     names = dict(default="default `NewtonSettings()`", reuse="`NewtonSettings(reuse=True)`")
     for key, r in variants.items():
@@ -989,7 +971,7 @@ def reading_text(eigen, dynamic, prof, costs, args):
   {_share(prof, 'SuperLU')}: the rest is `tocsc` and argument checking), the CSR wrap {_share(prof, 'CSR wrap')}.
 * **What would make the time loop faster** (suggestions, nothing changed here):
   1. *Stop Newton one iteration earlier.*  In the profiled run the last iteration of a step only
-     confirms convergence (its update is ~{default['median'][-1]:.0e} m against a 1e-10 m tolerance, see the
+     confirms convergence (its update is ~{default['median'][-1]:.0e} against a 1e-10 tolerance, see the
      Newton table).  Accepting when the predicted remaining error dx_k^2 / dx_(k-1) (or
      theta / (1 - theta) dx_k with the contraction rate theta) is below the tolerance saves one
      `evaluate` + `splu` per step: 1/{default['iterations']:.0f} of the loop.  Related: the absolute 1e-10 m test makes the

@@ -58,7 +58,7 @@ import skfem  # noqa: E402
 from skfem_belt import forms  # noqa: E402
 from skfem_belt.elastica import elastica_density  # noqa: E402
 from skfem_belt.kernels import ElasticKernel, ElementTables  # noqa: E402
-from skfem_belt.loads import NodalLoad  # noqa: E402
+from skfem_belt.terms import NodalLoad  # noqa: E402
 from skfem_belt.mesh import BeltMesh  # noqa: E402
 from skfem_belt.model import BeltModel, Support  # noqa: E402
 from skfem_belt.path import circle, line  # noqa: E402

@@ -7,9 +7,10 @@ Arc length x = 0 is where the belt leaves the first pulley; the chain is
 
     span 0 -> 1, wrap on 1, span 1 -> 2, ..., span n-1 -> 0, wrap on 0.
 """
+import contextlib
+import io
 from dataclasses import dataclass
 
-import meshio
 import numpy as np
 
 from .mesh import BeltMesh
@@ -126,10 +127,11 @@ def _piecewise_uniform(length, regions, contact_size, span_size, margin):
     return x - x[0] if x[0] < 1e-12 else np.concatenate(([0.0], x))
 
 
-def write_mesh(path, mesh, points, regions=()):
+def write_mesh(path, mesh, points, regions=(), cell_data=None):
     """A belt mesh as .vtu: points (the reference centreline), point data ``x`` (reference arc
     length), cell data ``region`` (0 span, k + 1 wrap on pulley k) and ``length`` (element
-    reference length; a closed mesh's last cell joins the last node to node 0)."""
+    reference length; a closed mesh's last cell joins the last node to node 0), and any further
+    ``cell_data`` {name: one value per element} (an adapted mesh's error indicators)."""
     n = mesh.n_nodes
     cells = np.column_stack((np.arange(n - 1), np.arange(1, n)))
     if mesh.closed:
@@ -140,15 +142,26 @@ def write_mesh(path, mesh, points, regions=()):
         if r.kind == "wrap":
             tag[(mid >= r.start) & (mid < r.end)] = r.pulley + 1
     pts = np.column_stack((points[0], points[1], np.zeros(n)))
+    import meshio                          # mesh I/O only: not loaded with the package
     meshio.write(path, meshio.Mesh(pts, [("line", cells)], point_data={"x": mesh.x},
-                                   cell_data={"region": [tag], "length": [mesh.element_length]}),
+                                   cell_data={"region": [tag], "length": [mesh.element_length],
+                                              **{k: [np.asarray(v)] for k, v in
+                                                 (cell_data or {}).items()}}),
                  file_format="vtu")
 
 
 def read_mesh(path, intorder=7):
     """A ``BeltMesh`` from a file written by ``write_mesh`` (or any meshio line mesh with
     point data ``x``)."""
-    m = meshio.read(path)
+    import meshio                          # mesh I/O only: not loaded with the package
+    said = io.StringIO()
+    try:
+        # meshio prints why a reader failed and may exit (SystemExit) instead of raising
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            m = meshio.read(path)
+    except (Exception, SystemExit) as err:
+        reason = " ".join((said.getvalue() or str(err)).split())
+        raise ValueError(f"cannot read it as a mesh ({reason})") from None
     if "x" not in m.point_data:
         raise ValueError(f"{path}: a belt mesh needs point data 'x' (reference arc length)")
     x = np.asarray(m.point_data["x"], dtype=float)

@@ -7,12 +7,12 @@ from . import path as paths
 from .beltpath import belt_around, graded_nodes, read_mesh
 from .contact import RollContact
 from .functions import PiecewiseLinear
-from .loads import GaugeSpring, NodalLoad
 from .mesh import BeltMesh
 from .model import BeltModel, Support
 from .pulleys import Pulley, Pulleys
 from .schema import SceneError
 from .section import Section
+from .terms import GaugeSpring, NodalLoad
 from .transport import Transport
 
 
@@ -149,10 +149,14 @@ def _few(x):
     return shown + (", ..." if x.size > 6 else "")
 
 
-def build_model(scene, **options):
-    """A ``BeltModel`` for a scene (``options`` go to the model, e.g. assembly="forms")."""
+def build_model(scene, terms=(), **options):
+    """A ``BeltModel`` for a scene with only the terms it asks for: inertia for dynamic and
+    modes analyses, transport terms with [transport] (or a modes sweep over v0), gravity with
+    [gravity], contact with [contact] and pulleys; then the scene's [[term]]s and ``terms``
+    (``FormTerm``s or other ``terms.base.Term``s from Python).  ``options`` go to the model."""
     data = scene.data if hasattr(scene, "data") else scene
     directory = scene.source.parent if getattr(scene, "source", None) else None
+    analysis = data["analysis"]
     section = build_section(data["belt"])
     pulleys = build_pulleys(data)
     regions = ()
@@ -181,21 +185,34 @@ def build_model(scene, **options):
     if "transport" in data:
         transport = Transport(_transport_speed(data, pulleys))
         form = data["transport"]["form"]
-    terms = []
+    moving = (transport is not None and not transport.function.is_zero) or any(
+        v != 0.0 for v in analysis.get("v0_values", ()))
+    extra = []
     if pulleys:
         drive = Pulleys(pulleys)
-        terms.append(drive)
+        extra.append(drive)
         if "contact" in data:
             c = data["contact"]
             if not (section.width > 0 and section.thickness > 0):
                 raise SceneError("[contact] needs belt.width and belt.thickness")
-            terms.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"], c["friction"]))
+            extra.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"], c["friction"]))
             if mesh.closed and not supports:
-                terms.append(GaugeSpring(_gauge_node(mesh, regions), 1e-2 * section.EA / mesh.length))
+                extra.append(GaugeSpring(_gauge_node(mesh, regions), 1e-2 * section.EA / mesh.length))
+    if data.get("term"):
+        from .terms.form_term import terms_from_scene
+        extra += terms_from_scene(data["term"], directory)
+    extra += list(terms)
+    options.setdefault("assembly", analysis["assembly"])
     model = BeltModel(mesh, section, mesh.nodal_values(path), K0=K0, supports=supports,
                       loads=loads, gravity=gravity, transport=transport, transport_form=form,
-                      terms=terms, path=path, K0_release=release, **options)
+                      terms=extra, path=path, K0_release=release, moving=moving,
+                      inertia=analysis["kind"] in ("dynamic", "modes"), **options)
     model.regions = regions
+    model.built_with = (tuple(terms), dict(options))   # to build it again on an adapted mesh
+    for term in model.terms:
+        if analysis["kind"] not in term.analyses:
+            raise SceneError(f"analysis.kind = \"{analysis['kind']}\": the term {term.name} "
+                             f"supports only {', '.join(sorted(term.analyses))}")
     return model
 
 

@@ -35,27 +35,17 @@ of its slip within a pass (mu |F_N| (v_roll - v_c) / |v_roll - v_c| is singular 
 relative velocity vanishes, which Newton's iterates may cross); the direction is part of its
 branch, updated between passes (and a slip that turned by more than 90 degrees sticks).  Candidates: only pulleys whose centre lies within
 R + H + margin of a point are checked (a k-d tree over pulley centres, kept while nothing
-moved more than a quarter of the margin).  The loops themselves are compiled
-(``compiled.roll_contact``).
+moved more than a quarter of the margin).  The law itself runs compiled, pair by pair
+(``contact_kernels.roll_contact``); ``contact_law.py`` is the same law in numpy, to read.
 """
 from contextlib import contextmanager
 
 import numpy as np
-from scipy.spatial import cKDTree
 
-from . import compiled
+from . import contact_kernels as kernel
+from .contact_law import dot, perp, surface_point
 from .element import hermite_shape
-
-# columns of the per-pair output of ``compiled.roll_contact``
-_ON, _BRANCH, _FX, _FY, _FT, _RATE, _MOMENT, _GAP, _SPEED, _POWER, _EX, _EY = range(12)
-
-
-def _perp(a):
-    return np.stack((-a[..., 1], a[..., 0]), axis=-1)
-
-
-def _dot(a, b):
-    return np.einsum("...i,...i->...", a, b)
+from .terms.base import Term
 
 
 def _is_vector_law(friction):
@@ -64,23 +54,24 @@ def _is_vector_law(friction):
     return friction == "vector"
 
 
-class RollContact:
+class RollContact(Term):
     """Contact between the belt of a model and the pulleys of a ``pulleys.Pulleys`` term."""
 
-    n_dofs = 0
+    name = "contact"
+    switching = True
     POINTS = (0.25, 0.75)
-    OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD = (compiled.OFF, compiled.STICK,
-                                               compiled.SLIP_FORWARD, compiled.SLIP_BACKWARD)
+    OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD = (kernel.OFF, kernel.STICK, kernel.SLIP_FORWARD,
+                                               kernel.SLIP_BACKWARD)
 
     def __init__(self, pulleys, c_c, c_cT, mu, friction="vector", margin=None, hysteresis=1e-3):
         if not (c_c > 0 and c_cT >= 0 and mu >= 0 and 0 <= hysteresis < 1):
             raise ValueError("contact needs c_c > 0, c_cT >= 0, mu >= 0, 0 <= hysteresis < 1")
+        super().__init__()
         self.vector_law = _is_vector_law(friction)
         self.pulleys = pulleys
         self.c_c, self.c_cT, self.mu = float(c_c), float(c_cT), float(mu)
         self.margin = margin
         self.hysteresis = float(hysteresis)
-        self.first_dof = None
 
     @contextmanager
     def friction_law(self, friction):
@@ -113,7 +104,7 @@ class RollContact:
         self.dofs = np.ascontiguousarray(mesh.element_dofs[:, self.element].T)   # (points, 8)
         self.n_belt = model.n_belt
         self.margin = self.margin if self.margin is not None else section.thickness + h.max()
-        self._element_positions = model._element_positions
+        self._element_positions = model.element_positions
         self.n_pulleys = len(self.pulleys.pulleys)
         self.n_pairs = len(self.element) * self.n_pulleys
         # per (point, pulley) pair its branch, and for slip its direction (e_x, e_y)
@@ -129,12 +120,8 @@ class RollContact:
                                                                   for b in blocks]))
                                    if blocks else np.zeros((1, 1, 9, 9), dtype=np.int64))
         self._dummy = np.zeros(1)
-
-    def initial_dofs(self):
-        return np.zeros(0)
-
-    def breakpoints(self):
-        return set()
+        self._points = kernel.Points(self.shapes, self.dofs, self.element, self.area,
+                                     self.half_thickness)
 
     # --- geometry ---------------------------------------------------------------------------
     def _candidates(self, q_full, state):
@@ -151,6 +138,7 @@ class RollContact:
         local = q_full[self.dofs].reshape(-1, 4, 2)
         centreline = np.einsum("pk,pkc->pc", self.shapes[:, 0], local)
         margin = 1.5 * self.margin
+        from scipy.spatial import cKDTree      # here: scipy.spatial costs 0.05 s at import
         near = cKDTree(state.center).query_ball_point(centreline, state.radius.max() + margin)
         counts = np.fromiter((len(n) for n in near), dtype=np.int64, count=len(near))
         point = np.repeat(np.arange(len(centreline)), counts)
@@ -162,10 +150,10 @@ class RollContact:
                         pulley[close])
         return point[close], pulley[close]
 
-    def _evaluate(self, q_full, v_full, t, v0, load=1.0, speed=1.0, active=None, acc=None):
+    def _evaluate(self, q_full, v_full, t, v0, conditions=None, active=None, acc=None):
         """Run the law on the candidate pairs (or the frozen ones of ``active``); with ``acc``
         add forces and, if it wants them, Jacobians.  Returns (point, pulley, out, state)."""
-        state = self.pulleys.state(q_full, v_full, t, load, speed)
+        state = self.pulleys.state(q_full, v_full, t, conditions)
         if active is None:
             point, pulley = self._candidates(q_full, state)
             frozen = np.full(point.size, -1, dtype=np.int64)
@@ -177,23 +165,25 @@ class RollContact:
             frozen = codes[pair].astype(np.int64)
             direction = np.ascontiguousarray(
                 active[self.n_pairs:].reshape(2, self.n_pairs)[:, pair].T)
-        out = np.empty((point.size, 12))
+        out = np.empty((point.size, len(kernel.COLUMNS)))
         assemble = acc is not None
         jacobian = assemble and acc.jacobian
         dataK, cK = acc.target("K") if jacobian else (self._dummy, 0.0)
         dataC, cC = acc.target("C") if jacobian else (self._dummy, 0.0)
-        compiled.roll_contact(
-            point, pulley, frozen, direction, self.shapes, self.dofs, q_full, v_full, state.center,
-            state.center_velocity, state.omega, state.radius, self._slot, self.area,
-            self.half_thickness, self.c_c, self.c_cT, self.mu, v0, self.vector_law, self.element,
-            acc.residual if assemble else self._dummy, state.dof, assemble, jacobian,
-            self._element_positions, self._coupled_positions, dataK, cK, dataC, cC, out)
-        on = out[:, _ON] > 0.0
+        rolls = kernel.Rolls(state.center, state.center_velocity, state.omega, state.radius,
+                             state.dof, self._slot)
+        law = kernel.Law(self.c_c, self.c_cT, self.mu, self.vector_law)
+        target = kernel.Target(assemble, jacobian, acc.residual if assemble else self._dummy,
+                               self._element_positions, self._coupled_positions,
+                               dataK, cK, dataC, cC)
+        kernel.roll_contact(point, pulley, frozen, direction, self._points, rolls, law, v0,
+                            q_full, v_full, target, out)
+        on = out[:, kernel.ON] > 0.0
         return point[on], pulley[on], out[on], state
 
     # --- assembly --------------------------------------------------------------------------
     def add(self, model, s, acc):
-        self._evaluate(s.q, s.v, s.t, s.v0, s.load, s.speed, s.active, acc)
+        self._evaluate(s.q, s.v, s.t, s.v0, s.conditions, s.active, acc)
 
     def branches(self, model, s, previous=None, stick=False):
         """Branch of every (point, pulley) pair, flattened: OFF, STICK or SLIP_FORWARD /
@@ -208,25 +198,26 @@ class RollContact:
         force by at most that fraction of mu |F_N|.  Slipping pairs of the vector law also
         carry the direction of their slip (entries n_pairs + pair and 2 n_pairs + pair)."""
         branches = np.zeros(self.n_branches)
-        point, pulley, out, _ = self._evaluate(s.q, s.v, s.t, s.v0, s.load, s.speed)
+        point, pulley, out, _ = self._evaluate(s.q, s.v, s.t, s.v0, s.conditions)
         if point.size == 0:
             return branches
-        branch = out[:, _BRANCH].astype(np.int8)
+        branch = out[:, kernel.BRANCH].astype(np.int8)
         slip = (branch >= self.SLIP_FORWARD) & (not stick)
-        forward = (out[:, _RATE] >= 0.0) | self.vector_law
+        forward = (out[:, kernel.SLIP_RATE] >= 0.0) | self.vector_law
         index = point * self.n_pulleys + pulley
         if previous is not None:
             old = previous[index].astype(np.int8)
             area = self.area[point]
-            ratio = self.c_cT * area * out[:, _SPEED] / np.maximum(
-                self.mu * self.c_c * area * (-out[:, _GAP]), 1e-300)
+            ratio = self.c_cT * area * out[:, kernel.SLIP_SPEED] / np.maximum(
+                self.mu * self.c_c * area * (-out[:, kernel.GAP]), 1e-300)
             was_slip = old >= self.SLIP_FORWARD
             was_forward = old == self.SLIP_FORWARD
             keep = (old != self.OFF) & (np.abs(ratio - 1.0) <= self.hysteresis)
             if self.vector_law:                 # reversed: the slip turned by more than 90 deg
                 held = np.stack((previous[self.n_pairs + index],
                                  previous[2 * self.n_pairs + index]), axis=1)
-                turned = np.einsum("pi,pi->p", held, out[:, [_EX, _EY]]) < 0.0
+                slip_now = out[:, [kernel.SLIP_X, kernel.SLIP_Y]]
+                turned = np.einsum("pi,pi->p", held, slip_now) < 0.0
                 reversed_ = was_slip & turned
                 keep &= ~reversed_
             else:
@@ -237,34 +228,40 @@ class RollContact:
         branches[index] = np.where(slip, np.where(forward, self.SLIP_FORWARD,
                                                   self.SLIP_BACKWARD), self.STICK)
         if self.vector_law:
-            branches[self.n_pairs + index] = np.where(slip, out[:, _EX], 0.0)
-            branches[2 * self.n_pairs + index] = np.where(slip, out[:, _EY], 0.0)
+            branches[self.n_pairs + index] = np.where(slip, out[:, kernel.SLIP_X], 0.0)
+            branches[2 * self.n_pairs + index] = np.where(slip, out[:, kernel.SLIP_Y], 0.0)
         return branches
 
     # --- what the contact does (output) ----------------------------------------------------
     def energies(self, model, q_full, v_full, t):
         point, _, out, _ = self._evaluate(q_full, v_full, t, model.speed(t)[0])
-        return {"contact": float(np.sum(0.5 * self.c_c * self.area[point] * out[:, _GAP] ** 2))}
+        gap = out[:, kernel.GAP]
+        return {"contact": float(np.sum(0.5 * self.c_c * self.area[point] * gap ** 2))}
 
-    def report(self, model, q_full, v_full, t, v0, load=1.0, speed=1.0):
+    def elements_in_contact(self, model, q_full, v_full, t):
+        """Indices of the elements with a contact point in contact."""
+        point, _, _, _ = self._evaluate(q_full, v_full, t, model.speed(t)[0])
+        return np.unique(self.element[point])
+
+    def report(self, model, q_full, v_full, t, v0, conditions=None):
         """Per pulley: belt torque and force on it; friction power; active points."""
-        point, pulley, out, _ = self._evaluate(q_full, v_full, t, v0, load, speed)
-        torque = -np.bincount(pulley, weights=out[:, _MOMENT], minlength=self.n_pulleys)
+        point, pulley, out, _ = self._evaluate(q_full, v_full, t, v0, conditions)
+        torque = -np.bincount(pulley, weights=out[:, kernel.MOMENT], minlength=self.n_pulleys)
         force = -np.stack([np.bincount(pulley, weights=out[:, col], minlength=self.n_pulleys)
-                           for col in (_FX, _FY)], axis=1)
+                           for col in (kernel.FORCE_X, kernel.FORCE_Y)], axis=1)
         return {"torque": torque, "force": force,
-                "friction_power": float(np.sum(out[:, _POWER])),
+                "friction_power": float(np.sum(out[:, kernel.FRICTION_POWER])),
                 "active": int(point.size),
-                "slipping": int(np.sum(out[:, _BRANCH] >= self.SLIP_FORWARD))}
+                "slipping": int(np.sum(out[:, kernel.BRANCH] >= self.SLIP_FORWARD))}
 
     def rolling_rates(self, model, s):
         """Angular velocities at which the free pulleys would roll with the belt without slip
         (the tangential material speed at their contact points over the radius, weighted by
         the normal force): a first guess for steady solves.  {full DOF index: omega}."""
-        point, pulley, out, state = self._evaluate(s.q, s.v, s.t, s.v0, s.load, s.speed)
+        point, pulley, out, state = self._evaluate(s.q, s.v, s.t, s.v0, s.conditions)
         R = state.radius[pulley]
-        belt_speed = out[:, _RATE] - R * state.omega[pulley]        # (m_t - v_c) . t_roll
-        weight = -out[:, _GAP]
+        belt_speed = out[:, kernel.SLIP_RATE] - R * state.omega[pulley]   # (m_t - v_c) . t_roll
+        weight = -out[:, kernel.GAP]
         rates = {}
         for k in self.pulleys.free:
             sel = pulley == k
@@ -291,20 +288,32 @@ class RollContact:
                    contact_points=report["active"], slipping_points=report["slipping"])
         return out
 
-    def fields(self, model, q_full, x, t=None):
-        return {"contact_pressure": self.pressure(model, q_full, x, t)}
+    def fields(self, model, q_full, x, t=None, v_full=None, v0=None):
+        """At reference arc lengths x, against the pulley the belt penetrates deepest:
+        contact_pressure c_c max(-g, 0) [Pa] (eq 43) and slip_velocity (v_c - v_roll) . e
+        [m/s] (eqs 47-48, e the belt's unit tangent: positive where the belt surface runs
+        ahead of the rim towards increasing x; NaN where the belt touches no pulley)."""
+        n = self.n_belt
+        v_full = np.zeros_like(q_full) if v_full is None else v_full
+        r, r_x, r_xx = (a.T for a in model.mesh.evaluate(q_full[:n], x))
+        r_t, r_xt = (a.T for a in model.mesh.evaluate(v_full[:n], x, 1))
+        tangent = r_x / np.linalg.norm(r_x, axis=1)[:, None]
+        state = self.pulleys.state(q_full, v_full, t)
+        v0 = model.speed(t, v0)[0]
+        depth, slip = np.zeros(len(x)), np.full(len(x), np.nan)
+        for m, m_t, omega, radius in zip(state.center, state.center_velocity, state.omega,
+                                         state.radius):
+            p_c, v_c = surface_point(r, r_x, r_xx, r_t, r_xt, m, self.half_thickness, v0)
+            d = p_c - m
+            rho = np.linalg.norm(d, axis=1)
+            deeper = radius - rho > depth
+            v_roll = m_t + radius * omega * perp(d / rho[:, None])
+            slip = np.where(deeper, dot(v_c - v_roll, tangent), slip)
+            depth = np.where(deeper, radius - rho, depth)
+        return {"contact_pressure": self.c_c * depth, "slip_velocity": slip}
 
-    def pressure(self, model, q_full, x, t=None, load=1.0, speed=1.0):
-        """Contact pressure c_c max(-g, 0) [Pa] at arc lengths x (the law of eq 43)."""
-        state = self.pulleys.state(q_full, np.zeros_like(q_full), t, load, speed)
-        r, a = model.mesh.evaluate(q_full[:self.n_belt], x, 1)
-        r, a = r.T, a.T
-        n = _perp(a) / np.sqrt(_dot(a, a))[:, None]
-        pressure = np.zeros(len(x))
-        for k in range(len(state.radius)):
-            m = state.center[k]
-            side = np.where(_dot(n, m - r) >= 0.0, 1.0, -1.0)
-            p = r + (side * self.half_thickness)[:, None] * n
-            gap = np.sqrt(_dot(p - m, p - m)) - state.radius[k]
-            pressure = np.maximum(pressure, self.c_c * np.maximum(-gap, 0.0))
-        return pressure
+    def describe(self):
+        points = self.n_pairs // max(self.n_pulleys, 1)
+        return (f"roll contact (eqs 40-49): {'vector' if self.vector_law else 'tangential'} "
+                f"friction law, mu = {self.mu:g}, c_c = {self.c_c:.3g} N/m^3, "
+                f"c_cT = {self.c_cT:.3g} N s/m^3, {points} contact points x {self.n_pulleys} pulleys")

@@ -73,3 +73,7 @@ class PiecewiseLinear:
     @property
     def final(self):
         return self.values[-1]
+
+    @property
+    def is_zero(self):
+        return not any(self.values)

@@ -1,14 +1,68 @@
-"""Writers: CSV tables, summary.json, the belt as .vtu (meshio) and .pvd time series.
+"""Writers: CSV tables, summary.json, the belt and pulleys as .vtu (meshio) and .pvd series.
 
 Writers only read results; they never call a solver.
+
+ParaView output.  A state is written as two parts, each a .vtu of line cells: ``belt`` (the
+deformed centreline, ``vtu_points_per_element`` points per element) and, if the model has
+pulleys, ``pulleys`` (each pulley's rim and one spoke at its rotation angle, so that the
+rotation, and slip against the belt, shows).  ``belt.vtu`` / ``pulleys.vtu`` hold the final
+state; a dynamic run's ``belt.pvd`` names ``frames/belt_NNNNN.vtu`` (part 0) and
+``frames/pulleys_NNNNN.vtu`` (part 1) at strictly increasing times: ParaView opens it as a
+multiblock with one block per part.  Point data, SI units:
+
+============  ================  =====  ======================================================
+part          array             unit   what
+============  ================  =====  ======================================================
+belt          x                 m      reference arc length
+belt          displacement      m      r - r_reference (vector, z = 0)
+belt          velocity          m/s    material velocity r_t + v0 r' (vector, eq 48)
+belt          speed             m/s    belt (material) speed, the velocity's length
+belt          axial_force       N      N = EA eps
+belt          bending_moment    N m    M = EI (K - K0)
+belt          curvature         1/m    material curvature K (eq 36)
+belt          contact_pressure  Pa     c_c max(-gap, 0), with roll contact (eq 43)
+belt          slip_velocity     m/s    belt surface minus pulley rim velocity along the belt
+                                       tangent (``RollContact.fields``); NaN off contact
+pulleys       pulley            -      index of the pulley in the scene's ``[[pulley]]`` list
+pulleys       angle             rad    rotation angle (the spoke's direction)
+pulleys       omega             rad/s  angular velocity
+pulleys       velocity          m/s    rigid-body velocity m_t + omega e_z x (p - m) (vector)
+============  ================  =====  ======================================================
+
+ParaView does not show units, so each array also carries its unit as VTK's ``UNITS_LABEL``
+information key (``array.GetInformation().Get(vtkDataArray.UNITS_LABEL())``; meshio ignores
+it), and every frame its time [s] as field data ``TimeValue``.
 """
 import json
 import math
+import os
+from contextlib import contextmanager
 from pathlib import Path
+from xml.etree import ElementTree
 from xml.sax.saxutils import quoteattr
 
-import meshio
 import numpy as np
+
+from .pulleys import Pulleys
+
+# name: (label in pictures, SI unit) of every quantity written to .vtu, .csv and pictures
+QUANTITIES = {
+    "t": ("time t", "s"),
+    "x": ("reference arc length x", "m"),
+    "displacement": ("displacement", "m"),
+    "velocity": ("velocity", "m/s"),
+    "speed": ("belt speed", "m/s"),
+    "axial_force": ("axial force N", "N"),
+    "bending_moment": ("bending moment M", "N m"),
+    "curvature": ("curvature K", "1/m"),
+    "contact_pressure": ("contact pressure", "Pa"),
+    "slip_velocity": ("slip velocity", "m/s"),
+    "angle": ("pulley angle", "rad"),
+    "omega": ("angular velocity omega", "rad/s"),
+    "v0": ("transport speed v0", "m/s"),
+    "frequency": ("angular frequency Im lambda", "rad/s"),
+    "growth": ("growth rate Re lambda", "1/s"),
+}
 
 
 def _plain(value):
@@ -31,15 +85,31 @@ def _plain(value):
     return value
 
 
+@contextmanager
+def atomic(path):
+    """Yields a temporary name beside ``path``, renamed over it once written: a reader, or a
+    run stopped half-way, never sees half a file."""
+    path = Path(path)
+    temporary = path.with_name(f".{path.name}.partial")
+    try:
+        yield temporary
+        os.replace(temporary, path)
+    finally:
+        temporary.unlink(missing_ok=True)
+
+
 def write_json(path, data):
-    Path(path).write_text(json.dumps(_plain(data), indent=2) + "\n")
+    with atomic(path) as temporary:
+        temporary.write_text(json.dumps(_plain(data), indent=2) + "\n")
 
 
 def write_csv(path, columns):
     """CSV with a header row from a dict of equally long columns."""
     names = list(columns)
     data = np.column_stack([np.asarray(columns[n], dtype=float) for n in names])
-    np.savetxt(path, data, delimiter=",", header=",".join(names), comments="", fmt="%.12g")
+    with atomic(path) as temporary:
+        np.savetxt(temporary, data, delimiter=",", header=",".join(names), comments="",
+                   fmt="%.12g")
 
 
 class CsvAppender:
@@ -57,76 +127,160 @@ class CsvAppender:
         self.file.close()
 
 
-def belt_polyline(model, q_full, v_full=None, t=None, points_per_element=16, v0=None):
-    """meshio mesh of the deformed centreline, sampled finely enough to show the cubic shape."""
+def label(name):
+    """Axis or colour-bar label of a written quantity, e.g. "axial force N [N]"."""
+    text, unit = QUANTITIES[name]
+    return f"{text} [{unit}]"
+
+
+def pulley_term(model):
+    """The model's ``Pulleys`` term, or None."""
+    return next((term for term in model.terms if isinstance(term, Pulleys)), None)
+
+
+def _vectors(planar):
+    """(n, 3) point vectors (z = 0) from a (2, n) array: VTK's vectors are 3D."""
+    return np.column_stack((planar[0], planar[1], np.zeros(planar.shape[1])))
+
+
+def _perp(a):
+    """e_z x a for (2, n) arrays."""
+    return np.stack((-a[1], a[0]))
+
+
+def _lines(n, closed):
+    """Line cells joining n points in order (and the last to the first if closed)."""
+    cells = np.column_stack((np.arange(n - 1), np.arange(1, n)))
+    return np.vstack((cells, [n - 1, 0])) if closed else cells
+
+
+def belt_mesh(model, q_full, v_full=None, t=None, points_per_element=16, v0=None):
+    """meshio mesh of the deformed centreline, sampled finely enough to show the cubic shape,
+    with the belt's fields (see the module docstring)."""
+    import meshio
     mesh = model.mesh
     x = mesh.sample(points_per_element)
     f = model.fields(q_full, x, v_full, t, v0)
-    points = np.column_stack((f["rx"], f["ry"], np.zeros_like(x)))
-    n = x.size
-    cells = np.column_stack((np.arange(n - 1), np.arange(1, n)))
-    if mesh.closed:
-        cells = np.vstack((cells, [n - 1, 0]))
-    ref = mesh.evaluate(model.reference, x, 0)[0]
-    point_data = {
-        "x": x,
-        "displacement": np.column_stack((f["rx"] - ref[0], f["ry"] - ref[1], np.zeros_like(x))),
-        "axial_force": f["axial_force"],
-        "bending_moment": f["bending_moment"],
-        "curvature": f["curvature"],
-        "speed": f["speed"],
-    }
-    return meshio.Mesh(points, [("line", cells)], point_data=point_data)
+    r = np.stack((f["rx"], f["ry"]))
+    reference = mesh.evaluate(model.reference, x, 0)[0]
+    point_data = {"x": x, "displacement": _vectors(r - reference),
+                  "velocity": _vectors(f["velocity"])}
+    point_data.update({name: f[name] for name in
+                       ("speed", "axial_force", "bending_moment", "curvature")})
+    point_data.update(model.term_fields(q_full, x, t, v_full, v0))
+    return meshio.Mesh(_vectors(r), [("line", _lines(x.size, mesh.closed))],
+                       point_data=point_data)
 
 
-def scene_mesh(model, q_full, v_full=None, t=None, points_per_element=16, v0=None):
-    """The belt and, if the model has pulleys, each pulley as a circle with a spoke that shows
-    its rotation; point data ``part`` is 0 on the belt and k + 1 on pulley k."""
-    belt = belt_polyline(model, q_full, v_full, t, points_per_element, v0)
-    drive = next((term for term in model.terms if hasattr(term, "pulleys")
-                  and hasattr(term, "state")), None)
-    if drive is None:
-        return belt
-    v_full = np.zeros_like(q_full) if v_full is None else v_full
-    state = drive.state(q_full, v_full, t)
-    points, cells = [belt.points], [belt.cells[0].data]
-    part = [np.zeros(len(belt.points))]
-    offset = len(belt.points)
-    phi = np.linspace(0.0, 2.0 * np.pi, 65)[:-1]
-    for k, radius in enumerate(state.radius):
-        c = state.center[k]
-        circle = c + radius * np.column_stack((np.cos(phi), np.sin(phi)))
-        spoke_end = c + radius * np.array([np.cos(state.angle[k]), np.sin(state.angle[k])])
-        ring = np.vstack((circle, c, spoke_end))
-        n = len(phi)
-        segs = np.column_stack((np.arange(n), (np.arange(n) + 1) % n))
-        segs = np.vstack((segs, [n, n + 1])) + offset
-        points.append(np.column_stack((ring, np.zeros(len(ring)))))
-        cells.append(segs)
-        part.append(np.full(len(ring), k + 1.0))
-        offset += len(ring)
-    extra = offset - len(belt.points)
-    point_data = {"part": np.concatenate(part)}
-    for name, values in belt.point_data.items():
-        pad = np.zeros((extra,) + values.shape[1:])
-        point_data[name] = np.concatenate((values, pad))
-    return meshio.Mesh(np.vstack(points), [("line", np.vstack(cells))], point_data=point_data)
+RIM_POINTS = 64             # a 64-gon: round at any zoom ParaView is likely to be used at
 
 
-def write_vtu(path, mesh):
-    meshio.write(path, mesh, file_format="vtu")
+def pulley_mesh(model, q_full, v_full=None, t=None):
+    """meshio mesh of every pulley: its rim and a spoke from the centre at its rotation angle,
+    so that the rotation (and slip against the belt) shows; None without pulleys."""
+    import meshio
+    pulleys = pulley_term(model)
+    if pulleys is None:
+        return None
+    state = pulleys.state(q_full, np.zeros_like(q_full) if v_full is None else v_full, t)
+    phi = np.linspace(0.0, 2.0 * np.pi, RIM_POINTS, endpoint=False)
+    rim = np.stack((np.cos(phi), np.sin(phi)))
+    points, cells, data = [], [], {"pulley": [], "angle": [], "omega": [], "velocity": []}
+    for k, (m, m_t, angle, omega, radius) in enumerate(zip(
+            state.center, state.center_velocity, state.angle, state.omega, state.radius)):
+        spoke = np.array([[0.0, np.cos(angle)], [0.0, np.sin(angle)]])
+        relative = radius * np.hstack((rim, spoke))           # rim, centre, spoke end
+        offset = sum(len(p) for p in points)
+        points.append(_vectors(m[:, None] + relative))
+        cells.append(np.vstack((_lines(RIM_POINTS, True), [RIM_POINTS, RIM_POINTS + 1]))
+                     + offset)
+        n = relative.shape[1]
+        data["pulley"].append(np.full(n, k))
+        data["angle"].append(np.full(n, angle))
+        data["omega"].append(np.full(n, omega))
+        data["velocity"].append(_vectors(m_t[:, None] + omega * _perp(relative)))
+    return meshio.Mesh(np.vstack(points), [("line", np.vstack(cells))],
+                       point_data={name: np.concatenate(v) for name, v in data.items()})
+
+
+def scene_parts(model, q_full, v_full=None, t=None, points_per_element=16, v0=None):
+    """{"belt": mesh, "pulleys": mesh}, the pulleys only if the model has them."""
+    parts = {"belt": belt_mesh(model, q_full, v_full, t, points_per_element, v0)}
+    pulleys = pulley_mesh(model, q_full, v_full, t)
+    if pulleys is not None:
+        parts["pulleys"] = pulleys
+    return parts
+
+
+def write_vtu(path, mesh, t=None):
+    """A .vtu (meshio) whose arrays carry their units as VTK's UNITS_LABEL information key,
+    with the time t [s] as field data ``TimeValue`` (ParaView's name for it) if given."""
+    import meshio
+    with atomic(path) as temporary:
+        meshio.write(temporary, mesh, file_format="vtu")
+        tree = ElementTree.parse(temporary)
+        for array in tree.getroot().iter("DataArray"):
+            unit = QUANTITIES.get(array.get("Name"), (None, None))[1]
+            if unit is not None:
+                # after the data: meshio reads the element's leading text, VTK the key
+                key = ElementTree.SubElement(array, "InformationKey", name="UNITS_LABEL",
+                                             location="vtkDataArray")
+                key.text = unit
+        if t is not None:
+            grid = tree.getroot().find("UnstructuredGrid")
+            field = ElementTree.Element("FieldData")
+            value = ElementTree.SubElement(field, "DataArray", type="Float64", Name="TimeValue",
+                                           NumberOfTuples="1", format="ascii")
+            value.text = repr(float(t))
+            grid.insert(0, field)
+        tree.write(temporary, xml_declaration=True, encoding="utf-8")
+
+
+def write_parts(directory, parts, t=None, suffix=""):
+    """Each part as ``<directory>/<name><suffix>.vtu``; returns {name: path}."""
+    files = {}
+    for name, mesh in parts.items():
+        files[name] = Path(directory) / f"{name}{suffix}.vtu"
+        write_vtu(files[name], mesh, t)
+    return files
 
 
 class PvdSeries:
-    """A ParaView collection (.pvd) of .vtu files, rewritten after every frame."""
+    """A ParaView collection (.pvd): at each time one .vtu per part (belt, pulleys), as blocks
+    of a multiblock; rewritten (atomically) after every frame, so that it always opens."""
 
     def __init__(self, path):
         self.path = Path(path)
-        self.frames = []
+        self.times = []
+        self.datasets = []                   # (time, part name, file relative to the .pvd)
 
-    def add(self, time, vtu_path):
-        self.frames.append((float(time), Path(vtu_path).name))
-        rows = "\n".join(f'    <DataSet timestep="{t:.9g}" part="0" file={quoteattr(f)}/>'
-                         for t, f in self.frames)
-        self.path.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
-                             f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n")
+    @classmethod
+    def resume(cls, path, until):
+        """The series of an existing .pvd, without its frames after time ``until`` [s]."""
+        series = cls(path)
+        for element in ElementTree.parse(series.path).getroot().iter("DataSet"):
+            time = float(element.get("timestep"))
+            if time <= until:
+                series.datasets.append((time, element.get("name", "belt"), element.get("file")))
+        series.times = sorted({time for time, _, _ in series.datasets})
+        return series
+
+    def add(self, time, files):
+        """Files {part name: .vtu path} of the state at ``time`` [s], after every earlier one."""
+        time = float(time)
+        if self.times and not time > self.times[-1]:
+            raise ValueError(f"a frame at t = {time!r} s after t = {self.times[-1]!r} s: the "
+                             "times of a series must increase")
+        self.times.append(time)
+        self.datasets += [(time, name, Path(os.path.relpath(file, self.path.parent)).as_posix())
+                          for name, file in files.items()]
+        parts = {}                           # part number by name, in order of appearance
+        for _, name, _ in self.datasets:
+            parts.setdefault(name, len(parts))
+        rows = "\n".join(f'    <DataSet timestep="{t!r}" part="{parts[name]}" '
+                         f'name={quoteattr(name)} file={quoteattr(file)}/>'
+                         for t, name, file in self.datasets)
+        with atomic(self.path) as temporary:
+            temporary.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" '
+                                 'version="0.1">\n'
+                                 f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n")

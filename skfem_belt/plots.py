@@ -1,85 +1,166 @@
-"""PNG plots with matplotlib (Agg: no screen needed)."""
-import matplotlib
+"""PNG plots with matplotlib, from results in memory or from the files of a result folder.
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+Every axis says its quantity and SI unit (``output.label``).  The figures are drawn on
+``matplotlib.figure.Figure`` with the Agg canvas, without pyplot: no screen is needed and the
+backend of a session that imports skfem-belt is left alone.
+"""
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .output import label
+
+# relative size below which a number is the solvers' round-off: a growth rate |Re lambda|
+# against |lambda|, the spread of a field against its values
+ROUND_OFF = 1e-8
+
+
+def _figure(rows, width=7.0, row_height=2.2):
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width, row_height * rows + 0.6))
+    axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+        # a narrow range gets the digits that tell its ticks apart (10.1202, 10.1204), not an
+        # offset ("1e-4+1.012e1") to be added in the head
+        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 5), useOffset=False)
+    return fig, axes
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+def read_csv(path):
+    """{column name: array} of a CSV written by ``output`` (names may hold dots)."""
+    with open(path) as file:
+        names = file.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return {name: data[:, k] for k, name in enumerate(names)}
+
+
+def significant_growth(omega, growth):
+    """Growth rates with those within round-off of zero (|Re lambda| <= ROUND_OFF |lambda|)
+    set to zero."""
+    omega, growth = np.asarray(omega, dtype=float), np.asarray(growth, dtype=float)
+    return np.where(np.abs(growth) > ROUND_OFF * np.hypot(omega, growth), growth, 0.0)
+
+
+def display_range(values):
+    """(low, high) of the finite values to plot or colour; a spread within round-off is
+    widened to +-1 % (+-1 about zero), so that a constant shows as one; None if no value is
+    finite."""
+    values = np.ravel(values)
+    values = values[np.isfinite(values)]
+    if values.size == 0:
+        return None
+    low, high = float(values.min()), float(values.max())
+    if high - low <= ROUND_OFF * max(abs(low), abs(high)):
+        middle = 0.5 * (low + high)
+        pad = 0.01 * abs(middle) or 1.0
+        low, high = middle - pad, middle + pad
+    return low, high
 
 
 def plot_modes(path, rows):
     """Angular frequency and growth rate of each mode against the transport speed."""
     v0, mode = np.asarray(rows["v0"]), np.asarray(rows["mode"])
-    omega, growth = np.asarray(rows["omega"]), np.asarray(rows["growth"])
-    fig, (ax1, ax2) = plt.subplots(2, 1, sharex=True, figsize=(6, 6))
+    omega = np.asarray(rows["omega"])
+    growth = significant_growth(omega, rows["growth"])
+    fig, (ax1, ax2) = _figure(2, width=6.0, row_height=2.7)
     for k in np.unique(mode):
         sel = mode == k
-        ax1.plot(v0[sel], omega[sel], "o-", ms=3, label=f"mode {k}")
+        ax1.plot(v0[sel], omega[sel], "o-", ms=3, label=f"mode {int(k)}")
         ax2.plot(v0[sel], growth[sel], "o-", ms=3)
-    ax1.set_ylabel("omega [rad/s]")
-    ax2.set_ylabel("growth [1/s]")
-    ax2.set_xlabel("v0 [m/s]")
+    ax1.set_ylabel(label("frequency"))
+    ax2.set_ylabel(label("growth"))
+    ax2.set_xlabel(label("v0"))
+    ax2.set_title(f"growth below {ROUND_OFF:g} |lambda| (round-off) shown as 0",
+                  fontsize="small")
     ax1.legend(fontsize="small", ncol=2)
-    ax1.grid(True, alpha=0.3)
-    ax2.grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-
-
-def _read_csv(path):
-    return np.genfromtxt(path, delimiter=",", names=True)
+    _save(fig, path)
 
 
 def plot_pulleys(path, history_csv, names):
     """Angular velocity of every pulley against time (the paper's fig. 7)."""
-    h = _read_csv(history_csv)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    history = read_csv(history_csv)
+    fig, (ax,) = _figure(1, row_height=3.4)
     for name in names:
-        column = f"{name}.omega".replace(".", "")          # genfromtxt drops the dot
-        if column in h.dtype.names:
-            ax.plot(h["t"], h[column], label=name)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("omega [rad/s]")
-    ax.grid(True, alpha=0.3)
+        if f"{name}.omega" in history:
+            ax.plot(history["t"], history[f"{name}.omega"], label=name)
+    ax.set_xlabel(label("t"))
+    ax.set_ylabel(f"pulley {label('omega')}")
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _save(fig, path)
 
 
-def plot_profile(path, profile):
-    """Axial force, material speed and contact pressure along the belt (figs. 6 and 8)."""
-    rows = [("axial_force", "axial force [N]"), ("speed", "speed [m/s]"),
-            ("contact_pressure", "contact pressure [Pa]")]
-    rows = [r for r in rows if r[0] in profile]
-    fig, axes = plt.subplots(len(rows), 1, sharex=True, figsize=(7, 2.2 * len(rows) + 0.6))
-    for ax, (key, label) in zip(np.atleast_1d(axes), rows):
-        ax.plot(profile["x"], profile[key])
-        ax.set_ylabel(label)
-        ax.grid(True, alpha=0.3)
-    np.atleast_1d(axes)[-1].set_xlabel("reference arc length x [m]")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+PROFILE_ROWS = ("axial_force", "bending_moment", "speed", "contact_pressure")
 
 
-def render(path, mesh, scalars="axial_force"):
-    """A picture of the belt (and pulleys) with pyvista, off screen; False if no OpenGL."""
-    import os
-    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-    try:
-        import pyvista as pv
-        grid = pv.from_meshio(mesh)
-        plotter = pv.Plotter(off_screen=True, window_size=(900, 600))
-        belt = grid.threshold((-0.5, 0.5), scalars="part") if "part" in grid.point_data else grid
-        plotter.add_mesh(belt, scalars=scalars, line_width=6, cmap="viridis",
-                         scalar_bar_args={"title": scalars})
-        if "part" in grid.point_data:
-            plotter.add_mesh(grid.threshold((0.5, 1e9), scalars="part"), color="gray",
-                             line_width=2)
-        plotter.view_xy()
-        plotter.screenshot(path)
-        plotter.close()
-        return True
-    except Exception:                          # no OpenGL on this machine: skip the picture
-        return False
+def _wraps(profile, pulleys):
+    """(x_start, x_end, pulley name) of every stretch of the belt in contact (pressure > 0),
+    named by the nearest pulley centre."""
+    if "contact_pressure" not in profile:
+        return []
+    x, touching = profile["x"], np.asarray(profile["contact_pressure"]) > 0.0
+    edges = np.flatnonzero(np.diff(np.concatenate(([0], touching.astype(int), [0]))))
+    wraps = []
+    for first, end in zip(edges[::2], edges[1::2]):
+        middle = (first + end - 1) // 2
+        point = np.array([profile["rx"][middle], profile["ry"][middle]])
+        name = min(pulleys, key=lambda p: np.hypot(*(point - p[1])))[0] if pulleys else ""
+        wraps.append((x[first], x[end - 1], name))
+    return wraps
+
+
+def plot_profile(path, profile, t=None, pulleys=()):
+    """Axial force, bending moment, material speed and contact pressure along the belt (the
+    paper's figs. 6 and 8), at time t [s]; the wraps (where the belt touches a pulley) are
+    shaded and named after their pulley, given ``pulleys`` as (name, centre) pairs."""
+    rows = [name for name in PROFILE_ROWS if name in profile]
+    fig, axes = _figure(len(rows))
+    wraps = _wraps(profile, list(pulleys))
+    for ax, name in zip(axes, rows):
+        ax.plot(profile["x"], profile[name])
+        ax.set_ylabel(label(name))
+        low, high = display_range(profile[name])
+        ax.set_ylim(low - 0.05 * (high - low), high + 0.05 * (high - low))
+        for start, end, _ in wraps:
+            ax.axvspan(start, end, color="tab:orange", alpha=0.15, lw=0)
+    for start, end, pulley in wraps:
+        axes[0].annotate(pulley, ((start + end) / 2, 1.0), xycoords=("data", "axes fraction"),
+                         ha="center", va="bottom", fontsize="small", color="tab:orange")
+    axes[-1].set_xlabel(label("x"))
+    title = "shaded: wrapped on a pulley" if wraps else ""
+    if t is not None:
+        title = f"t = {t:.4g} s" + (f"; {title}" if title else "")
+    fig.suptitle(title, fontsize="medium")
+    _save(fig, path)
+
+
+def scene_pulleys(data):
+    """(name, final centre) of the pulleys of scene data (``Scene.data``)."""
+    return [(p["name"], np.add(p["center"], p.get("shift", (0.0, 0.0))))
+            for p in data.get("pulley", [])]
+
+
+def plot_results(out_dir):
+    """Redo the PNG plots of a result folder from its files (summary.json, profile.csv,
+    history.csv, modes.csv); returns the paths written."""
+    out = Path(out_dir)
+    summary = json.loads((out / "summary.json").read_text())
+    pulleys = scene_pulleys(summary.get("scene", {}))
+    written = []
+    if (out / "profile.csv").exists():
+        t = summary.get("t") if summary.get("kind") == "dynamic" else None
+        plot_profile(out / "profile.png", read_csv(out / "profile.csv"), t, pulleys)
+        written.append(out / "profile.png")
+    if pulleys and (out / "history.csv").exists():
+        plot_pulleys(out / "omega.png", out / "history.csv", [name for name, _ in pulleys])
+        written.append(out / "omega.png")
+    if (out / "modes.csv").exists():
+        plot_modes(out / "modes.png", read_csv(out / "modes.csv"))
+        written.append(out / "modes.png")
+    return written

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .functions import PiecewiseLinear
+from .terms.base import Term
 
 
 @dataclass(frozen=True)
@@ -94,23 +95,24 @@ class PulleyState:
     radius: np.ndarray          # (P,)
 
 
-class Pulleys:
+class Pulleys(Term):
     """Model term for a set of pulleys; DOFs: the angles of the free ones, in order.
 
     The angles are cyclic: nothing depends on them, only on their rates, so in steady solves
-    the unknowns in their place are the angular velocities (``model.stationary``).
+    the unknowns in their place are the angular velocities (``steady.SteadyProblem``).
     """
 
+    name = "pulleys"
     cyclic = True
 
     def __init__(self, pulleys):
+        super().__init__()
         self.pulleys = tuple(pulleys)
         names = [p.name for p in self.pulleys]
         if len(set(names)) != len(names):
             raise ValueError(f"pulley names must be distinct, got {names}")
         self.free = [k for k, p in enumerate(self.pulleys) if not p.driven]
         self.n_dofs = len(self.free)
-        self.first_dof = None
         self.radius = np.array([p.radius for p in self.pulleys])
 
     def index(self, name):
@@ -120,9 +122,6 @@ class Pulleys:
     def blocks(self, model):
         return [self.dofs()[None, :]] if self.n_dofs else []
 
-    def dofs(self):
-        return self.first_dof + np.arange(self.n_dofs)
-
     def setup(self, model):
         self._positions = model.pattern.positions(self.dofs(), self.dofs())
         self._dof_array = self.dofs()
@@ -130,17 +129,16 @@ class Pulleys:
         self._dof_index[self.free] = self._dof_array
         self._prescribed = None                  # (t, load, speed) and what they prescribe
 
-    def initial_dofs(self):
-        return np.zeros(self.n_dofs)
-
     def breakpoints(self):
         times = set()
         for p in self.pulleys:
             times.update(p.breakpoints())
         return times
 
-    def state(self, q_full, v_full, t, load=1.0, speed=1.0):
-        """Kinematics at time t (None: steady, see ``model.State``)."""
+    def state(self, q_full, v_full, t, conditions=None):
+        """Kinematics at time t (None: steady under ``conditions``: shifts times its load
+        factor, prescribed speeds times its speed factor; see ``terms.base``)."""
+        load, speed = (1.0, 1.0) if conditions is None else (conditions.load, conditions.speed)
         key = (t, load, speed)
         if self._prescribed is None or self._prescribed[0] != key:
             P = len(self.pulleys)
@@ -214,3 +212,10 @@ class Pulleys:
         damping = np.array([self.pulleys[k].damping for k in self.free])
         return float(-(load + damping * omega) @ omega)
 
+    def describe(self):
+        parts = []
+        for p in self.pulleys:
+            kind = ("driven" if p.driven else
+                    f"free, I = {p.inertia:g} kg m^2" + (", loaded" if p.load_torque is not None else ""))
+            parts.append(f"{p.name} (r = {p.radius:g} m at ({p.center[0]:g}, {p.center[1]:g}) m, {kind})")
+        return f"pulleys: {len(self.pulleys)}, {self.n_dofs} free: " + "; ".join(parts)

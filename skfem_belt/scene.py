@@ -7,7 +7,11 @@ import copy
 from dataclasses import dataclass
 from pathlib import Path
 
-from .schema import Key, SceneError, Table
+import numpy as np
+
+from .overrides import apply_overrides, as_pairs
+from .scene_files import resolve_files
+from .schema import Key, Problems, SceneError, Table
 
 try:
     import tomllib
@@ -73,7 +77,8 @@ MESH = Table("mesh", "nodes along the reference arc length (give one of elements
     "nodes": Key("numbers", "node arc lengths from 0 (graded meshes; for a closed path without "
                  "the end point)", unit="m", minimum=0.0),
     "file": Key("string", "a mesh written by skfem-belt (meshio .vtu with point data x), "
-                "relative to the scene file"),
+                "looked for relative to the scene file, the working directory, then the "
+                "meshes shipped with skfem-belt"),
     "contact_size": Key("number", "element size on the pulley wraps (path kind \"pulleys\"; "
                         "with span_size)", unit="m", minimum=0.0, exclusive=True),
     "span_size": Key("number", "element size in the free spans", unit="m", minimum=0.0,
@@ -84,6 +89,24 @@ MESH = Table("mesh", "nodes along the reference arc length (give one of elements
     "contact_margin": Key("number", "extend the fine wrap regions by this much at both ends",
                           unit="m", default=0.0, minimum=0.0),
     "gauss_points": Key("integer", "Gauss points per element", default=4, minimum=2, maximum=10),
+    "adapt": Key("table", "adapt the mesh automatically (static and stationary analyses; a "
+                 "dynamic run adapts on its initial stationary or static state at the scene's "
+                 "full speed before it starts), starting from the mesh given here: solve, "
+                 "estimate the error of the axial force per element (a recovery of N from the "
+                 "jumps of its slope, skfem_belt/estimate.py), bisect or merge elements, "
+                 "solve again from the transferred state; each level's mesh is written to "
+                 "meshes/level_<k>.vtu and summary.json \"adapt\" lists the levels, e.g. "
+                 "{ tolerance = 0.01, max_elements = 400 }", item=Table(
+                     "mesh.adapt", "adaptation targets", {
+                         "tolerance": Key("number", "stop when the estimated max |N_h - N| "
+                                          "along the belt is at most this times the largest "
+                                          "axial force max |N_h|", default=0.01, minimum=0.0,
+                                          exclusive=True),
+                         "max_elements": Key("integer", "never more elements than this; if "
+                                             "the tolerance needs more, the last mesh is kept "
+                                             "and a warning is written (summary.json "
+                                             "adapt.warning, stderr)", default=400,
+                                             minimum=1)})),
 })
 
 SUPPORT = Table("support", "fixed DOFs at a node", {
@@ -118,6 +141,10 @@ _NEWTON = {
                              "solvers/newton.py)", default=3, minimum=1),
     "load_steps": Key("integer", "load steps from 0 to the full load (halved on failure)",
                       default=10, minimum=1),
+    "assembly": Key("string", "'fast': the built-in terms by their compiled kernels; 'forms': "
+                    "every built-in term assembled from its scikit-fem form in forms.py in "
+                    "every evaluation (the math as written, slower; tests hold the two equal)",
+                    default="fast", choices=("fast", "forms")),
 }
 _SPEED_STEPS = Key("integer", "continuation steps in v0 from the static state to the "
                    "transport speed", default=10, minimum=1)
@@ -133,8 +160,12 @@ ANALYSIS = Table("analysis", "what to compute", _NEWTON, variants={
                   exclusive=True),
         "dt_min": Key("number", "smallest step before giving up (default dt/1e4)", unit="s",
                       minimum=0.0, exclusive=True),
-        "dt_max": Key("number", "largest step (default dt)", unit="s", minimum=0.0,
-                      exclusive=True),
+        "dt_max": Key("number", "largest step (default dt; 100 dt with time_tolerance)",
+                      unit="s", minimum=0.0, exclusive=True),
+        "time_tolerance": Key("number", "control the step on its local time error: the "
+                              "estimate's max over the unknowns (positions relative to the "
+                              "belt length, angles and slopes as they are) stays below this; "
+                              "dt is then the first step", minimum=0.0, exclusive=True),
         "scheme": Key("string", "time integrator", default="trapezoidal",
                       choices=("trapezoidal", "newmark", "hht", "generalized_alpha")),
         "rho_inf": Key("number", "spectral radius at infinite frequency (hht: 0.5-1, "
@@ -163,7 +194,12 @@ TRANSPORT = Table("transport", "axial transport speed of the material through th
     "v0": Key("time_function", "speed v0 (a number, or {times = [...], values = [...]} for a "
               "piecewise linear v0(t))", unit="m/s"),
     "follow": Key("string", "name of a driven pulley: v0(t) = (r + H/2) omega(t) / stretch, "
-                  "stretch = belt length around the shifted pulleys / reference length"),
+                  "stretch = belt length around the shifted pulleys / reference length, in a "
+                  "dynamic run steered to the drift-free speed (drift_time)"),
+    "drift_time": Key("number", "with follow, in dynamic runs: time constant of the control "
+                      "that steers v0 to the speed at which the belt's shape does not drift "
+                      "through the mesh (drift.py); 0 switches it off", unit="s", default=1.0,
+                      minimum=0.0),
     "form": Key("string", "transport terms as eq 30 or as eq 29 with its surface terms",
                 default="eq30", choices=("eq30", "eq29")),
 })
@@ -207,6 +243,23 @@ PROBE = Table("probe", "a named point whose values go into history.csv as <name>
                                "curvature", "speed")),
 })
 
+TERM = Table("term", "a user's own weak form as a model term (skfem_belt.FormTerm); a form "
+             "is \"file.py:name\" (looked for relative to the scene file, then the working "
+             "directory) or \"package.module:name\"", {
+    "name": Key("string", "prefix of its history columns <name>.power and <name>_energy",
+                required=True),
+    "force": Key("string", "generalised force, a scikit-fem LinearForm added to the internal "
+                 "forces (M q'' + f_int + f_term = f_ext); its w holds r, r0, rdot, x, h, t "
+                 "(0 in steady analyses), v0, EA, EI, rhoA and the parameters", required=True),
+    "tangent": Key("string", "its derivative with respect to the DOFs, a BilinearForm "
+                   "(default: central differences of the force)"),
+    "damping": Key("string", "its derivative with respect to the DOF velocities, a "
+                   "BilinearForm (default: central differences if the force reads rdot)"),
+    "energy": Key("string", "its energy, a scikit-fem Functional (history column "
+                  "<name>_energy)", unit="J"),
+    "parameters": Key("number_table", "numbers the forms read as w[\"k\"], e.g. { k = 1.0e4 }"),
+})
+
 OUTPUT = Table("output", "where and how finely results are written", {
     "dir": Key("string", "output folder (overridden by --out)", default="out"),
     "points_per_element": Key("integer", "samples per element in profile.csv", default=8,
@@ -217,8 +270,8 @@ OUTPUT = Table("output", "where and how finely results are written", {
 
 TABLES = {"belt": BELT, "path": PATH, "mesh": MESH, "support": SUPPORT, "load": LOAD,
           "gravity": GRAVITY, "pulley": PULLEY, "contact": CONTACT, "transport": TRANSPORT,
-          "analysis": ANALYSIS, "probe": PROBE, "output": OUTPUT}
-ARRAYS = ("support", "load", "pulley", "probe")   # [[support]] etc.: arrays of tables
+          "analysis": ANALYSIS, "probe": PROBE, "term": TERM, "output": OUTPUT}
+ARRAYS = ("support", "load", "pulley", "probe", "term")   # [[support]] etc.: arrays of tables
 REQUIRED = ("belt", "path", "mesh")
 
 
@@ -230,21 +283,14 @@ class Scene:
     source: Path = None
 
     @classmethod
-    def from_dict(cls, data, source=None):
-        return cls(check(data), source)
+    def from_dict(cls, data, source=None, overrides=()):
+        """``overrides``: (key, value) pairs set before the check (see ``overrides``)."""
+        data = apply_overrides(copy.deepcopy(data), overrides)
+        return cls(resolve_files(check(data), source), source)
 
     @classmethod
-    def from_file(cls, path):
-        path = Path(path)
-        try:
-            text = path.read_text()
-        except OSError as err:
-            raise SceneError(f"cannot read scene {path}: {err.strerror}") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as err:
-            raise SceneError(f"{path} is not valid TOML: {err}") from None
-        return cls.from_dict(data, path)
+    def from_file(cls, path, overrides=()):
+        return cls.from_dict(read_toml(path), Path(path), overrides)
 
     def __getitem__(self, table):
         return self.data[table]
@@ -253,8 +299,23 @@ class Scene:
         return self.data.get(table, default)
 
 
-def load_scene(path):
-    return Scene.from_file(path)
+def read_toml(path):
+    """The scene file as written (a dict, unchecked)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise SceneError(f"cannot read scene {path}: {err.strerror}") from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SceneError(f"{path} is not valid TOML: {err}") from None
+
+
+def load_scene(path, overrides=()):
+    """The scene of a TOML file; ``overrides``: ``["contact.mu=0.5", ...]`` or (key, value)
+    pairs, checked as if written in the file."""
+    return Scene.from_file(path, as_pairs(overrides))
 
 
 def check(data):
@@ -268,28 +329,38 @@ def check(data):
         if name not in data:
             raise SceneError(f"[{name}] is missing: {TABLES[name].doc}")
     out = {}
+    problems = Problems()                  # tables are independent: report all their problems
     for name, value in copy.deepcopy(data).items():
         if name in ARRAYS:
             items = value if isinstance(value, list) else [value]
-            out[name] = [TABLES[name].check(f"{name}[{i}]", item) for i, item in enumerate(items)]
+            out[name] = []
+            for i, item in enumerate(items):
+                with problems.collect():
+                    out[name].append(TABLES[name].check(f"{name}[{i}]", item))
         else:
-            out[name] = TABLES[name].check(name, value)
+            with problems.collect():
+                out[name] = TABLES[name].check(name, value)
+    problems.raise_any()
     for name in ("analysis", "output"):
         out.setdefault(name, TABLES[name].check(name, {}))
     for name in ARRAYS:
         out.setdefault(name, [])
-    _check_belt(out["belt"])
-    _check_mesh(out["mesh"])
-    _check_chain(out["path"])
-    _check_analysis(out["analysis"])
-    _check_pulleys(out)
-    for table in ("probe", "pulley"):
-        names = [p["name"] for p in out[table]]
+    for verify, part in ((_check_belt, out["belt"]), (_check_mesh, out["mesh"]),
+                         (_check_chain, out["path"]), (_check_analysis, out["analysis"]),
+                         (_check_pulleys, out), (_check_names, out), (_check_adapt, out)):
+        with problems.collect():
+            verify(part)
+    problems.raise_any()
+    return out
+
+
+def _check_names(scene):
+    for table in ("probe", "pulley", "term"):
+        names = [p["name"] for p in scene[table]]
         if len(set(names)) != len(names):
             raise SceneError(f"{table} names must be distinct, got {names}")
-    if "transport" in out and ("v0" in out["transport"]) == ("follow" in out["transport"]):
+    if "transport" in scene and ("v0" in scene["transport"]) == ("follow" in scene["transport"]):
         raise SceneError("transport: give exactly one of v0 and follow")
-    return out
 
 
 def _check_pulleys(scene):
@@ -302,6 +373,7 @@ def _check_pulleys(scene):
         t = p["shift_times"]
         if len(t) != 2 or t[1] < t[0]:
             raise SceneError(f"{where}.shift_times = {t}: must be [t0, t1] with t0 <= t1")
+    _check_overlaps(scene["pulley"])
     path = scene["path"]
     if path["kind"] == "pulleys":
         names = [p["name"] for p in scene["pulley"]]
@@ -326,8 +398,42 @@ def _check_pulleys(scene):
         raise SceneError("[contact] without any [[pulley]]")
 
 
+def _check_adapt(scene):
+    if "adapt" not in scene["mesh"]:
+        return
+    analysis = scene["analysis"]
+    if analysis["kind"] == "modes":
+        raise SceneError('mesh.adapt: not for analysis.kind = "modes" (adapt a stationary '
+                         "run and give its mesh file)")
+    if analysis["kind"] == "dynamic" and analysis["initial"] == "file":
+        raise SceneError('mesh.adapt: a dynamic run adapts before it starts, and a state from '
+                         'analysis.initial = "file" belongs to the mesh it was saved on')
+
+
+def _check_overlaps(pulleys):
+    """Rigid pulleys may not overlap, at the start or after their shifts."""
+    for j, b in enumerate(pulleys):
+        for i, a in enumerate(pulleys[:j]):
+            for shifted in (False, True):
+                ca, cb = (np.add(p["center"], p["shift"] if shifted else 0.0) for p in (a, b))
+                distance = float(np.hypot(*(cb - ca)))
+                if distance < a["radius"] + b["radius"]:
+                    how = "coincides with" if distance == 0.0 else "overlaps"
+                    when = " after its shift" if shifted else ""
+                    raise SceneError(
+                        f"pulley[{j}] ({b['name']}).center = {b['center']}: {how} pulley[{i}] "
+                        f"({a['name']}){when} (centre distance {distance:.6g} m < sum of radii "
+                        f"{a['radius'] + b['radius']:.6g} m)")
+
+
 def _check_analysis(analysis):
     if analysis["kind"] == "dynamic":
+        if analysis["dt"] > analysis["t_end"]:
+            raise SceneError(f"analysis.dt = {analysis['dt']}: must be <= t_end = "
+                             f"{analysis['t_end']} s")
+        if analysis.get("dt_min", 0.0) > analysis["dt"]:
+            raise SceneError(f"analysis.dt_min = {analysis['dt_min']}: must be <= dt = "
+                             f"{analysis['dt']} s")
         if (analysis["initial"] == "file") != ("initial_state" in analysis):
             raise SceneError('analysis.initial_state: give it exactly when analysis.initial = '
                              '"file"')

@@ -4,11 +4,48 @@ Each problem is reported as one ``SceneError`` naming the key, the value found a
 allowed.  The same declarations print the scene reference of ``skfem-belt --help``.
 """
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 
 class SceneError(ValueError):
     """A scene that cannot be run; the message names the key, the value and what is allowed."""
+
+    @property
+    def problems(self):
+        return [str(self)]
+
+
+class SceneErrors(SceneError):
+    """Several independent problems of one scene, listed together (``problems``)."""
+
+    def __init__(self, problems):
+        super().__init__("; ".join(problems))
+        self._problems = list(problems)
+
+    @property
+    def problems(self):
+        return self._problems
+
+
+class Problems:
+    """Collects the SceneErrors of independent checks, so that a user sees them all at once."""
+
+    def __init__(self):
+        self.found = []
+
+    @contextmanager
+    def collect(self):
+        try:
+            yield
+        except SceneError as err:
+            self.found += err.problems
+
+    def raise_any(self):
+        if len(self.found) == 1:
+            raise SceneError(self.found[0])
+        if self.found:
+            raise SceneErrors(self.found)
 
 
 def _fmt(value):
@@ -21,7 +58,9 @@ class Key:
 
     kind: "number", "integer", "bool", "string", "vector2", "numbers", "strings", "location"
     ("start", "end" or an arc length), "time_function" (a number, or a table
-    {times = [...], values = [...]}) or "tables" (a list of inline tables checked by ``item``).
+    {times = [...], values = [...]}), "tables" (a list of inline tables checked by ``item``),
+    "table" (one inline table checked by ``item``) or "number_table" (an inline table of named
+    numbers, {k = 1.0e4}).
     """
 
     kind: str
@@ -32,7 +71,7 @@ class Key:
     exclusive: bool = False
     maximum: float = None
     choices: tuple = None
-    item: object = None            # Table for "tables"
+    item: object = None            # Table for "tables" and "table"
     unit: str = ""
 
     def describe(self):
@@ -97,6 +136,13 @@ class Key:
             value = _time_function(where, value)
             for v in value["values"]:
                 self._range(where, v)
+        elif kind == "number_table":
+            if not isinstance(value, dict):
+                raise SceneError(f"{where} = {_fmt(value)}: must be a table of numbers "
+                                 "{name = value, ...}")
+            value = {k: _number(f"{where}.{k}", v) for k, v in value.items()}
+        elif kind == "table":
+            value = self.item.check(where, value)
         elif kind == "tables":
             if isinstance(value, dict):
                 value = [value]
@@ -186,6 +232,9 @@ class Table:
         lines = [header or f"[{self.name}]  {self.doc}"]
         for name, key in self.keys.items():
             lines.append(f"  {name:<22} {key.doc} ({key.describe()})")
+            if key.kind == "table":                  # its keys, as they are part of the table
+                lines += [f"    {name}.{sub:<{18 - len(name)}} {k.doc} ({k.describe()})"
+                          for sub, k in key.item.keys.items()]
         for kind, keys in (self.variants or {}).items():
             lines.append(f"  with {self.variant_key} = \"{kind}\":")
             for name, key in keys.items():

@@ -20,16 +20,37 @@ class Transport:
 
     def __init__(self, speed):
         self.function = speed if isinstance(speed, PiecewiseLinear) else PiecewiseLinear.constant(speed)
+        self.steering = (0.0, 0.0, 0.0, 0.0)         # (t0, correction at t0, t1, at t1)
 
     @classmethod
     def constant(cls, v0):
         return cls(PiecewiseLinear.constant(v0))
 
     def speed(self, t):
-        return self.function.value(t)
+        return self.function.value(t) + self.correction(t)
 
     def acceleration(self, t):
-        return self.function.rate(t)
+        return self.function.rate(t) + self.correction_rate(t)
+
+    def steer(self, t, correction, duration):
+        """From time t [s] on, add ``correction`` [m/s] to the prescribed speed, reached
+        linearly over ``duration`` [s] from the correction in force at t (a transport speed is
+        the mesh's choice, not the material's: any smooth v0(t) describes the same motion, so
+        ``drift.DriftControl`` may steer it to keep the configuration where the mesh is
+        fine).  Only times from t on are evaluated afterwards."""
+        self.steering = (t, self.correction(t), t + duration, float(correction))
+
+    def correction(self, t):
+        t0, c0, t1, c1 = self.steering
+        if t <= t0:
+            return c0
+        if t >= t1:
+            return c1
+        return c0 + (c1 - c0) * (t - t0) / (t1 - t0)
+
+    def correction_rate(self, t):
+        t0, c0, t1, c1 = self.steering
+        return (c1 - c0) / (t1 - t0) if t0 < t <= t1 else 0.0
 
     def distance(self, t):
         """How far the material has moved through the mesh since t = 0 [m]."""

@@ -5,6 +5,8 @@ from pathlib import Path
 
 import numpy as np
 
+from skfem_belt.contact import RollContact
+
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
@@ -24,3 +26,43 @@ def graded_nodes(start, length, n_elements, seed, jitter=0.3):
     x = start + h * (np.arange(n_elements + 1) + jitter * rng.uniform(-1, 1, n_elements + 1))
     x[0], x[-1] = start, start + length
     return x
+
+
+# ---- roll contact --------------------------------------------------------------------------
+
+def contact_term(model):
+    return model.term_of(RollContact)
+
+
+def pair_count(contact):
+    """(point, pulley) pairs; the branch array holds their codes first, and for the vector
+    law the held slip directions (x components, then y components) after them."""
+    return contact.n_pairs
+
+
+def frozen_branches(contact, codes, directions=None):
+    """A branch array for ``model.evaluate(active=...)`` from one code per pair (and, for the
+    vector law, a unit slip direction per pair)."""
+    n = pair_count(contact)
+    if contact.n_branches == n:
+        return np.asarray(codes, dtype=np.int8)
+    out = np.zeros(contact.n_branches)
+    out[:n] = codes
+    if directions is not None:
+        out[n:2 * n], out[2 * n:3 * n] = directions[:, 0], directions[:, 1]
+    return out
+
+
+def contact_part(model, q, v, a, t, active, coefficients=None):
+    """Residual (and Jacobian) of the contact alone: the model with the branches ``active``
+    (None: those of the law itself) minus the model with every branch frozen off (no contact
+    pairs at all)."""
+    if active is None:
+        off = np.zeros(contact_term(model).n_branches)
+    else:
+        off = np.zeros(np.shape(active)).astype(np.asarray(active).dtype)
+    if coefficients is None:
+        return (model.evaluate(q, v, a, t, jacobian=False, active=active)[0]
+                - model.evaluate(q, v, a, t, jacobian=False, active=off)[0])
+    return (model.evaluate(q, v, a, t, coefficients=coefficients, active=active)[1]
+            - model.evaluate(q, v, a, t, coefficients=coefficients, active=off)[1]).toarray()

@@ -20,6 +20,7 @@ scenes' default, eq 49 as written) is checked by the angular-momentum balance an
 stationary drive against a long dynamic run.
 """
 import csv
+import json
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +31,7 @@ from scipy.optimize import brentq
 import skfem_belt as sb
 from skfem_belt.solvers.dynamics import StepControl, integrate
 from skfem_belt.solvers.schemes import Scheme
+from skfem_belt.terms import Gravity
 
 try:
     import tomllib
@@ -118,7 +120,7 @@ def simulate(data, t_end, dt, scheme):
     angular_momentum, term_history) plus what the angular-momentum balance needs and
     history.csv lacks: the moment of gravity about the origin and the pulley centres."""
     model = sb.build_model(sb.Scene.from_dict(data))
-    drive = next(t for t in model.terms if hasattr(t, "pulleys") and hasattr(t, "state"))
+    drive = model.term_of(sb.pulleys.Pulleys)
     mesh = model.mesh
     rows = []
 
@@ -134,7 +136,7 @@ def simulate(data, t_end, dt, scheme):
         r, a = q_full[mesh.nodal_dofs[:2]], q_full[mesh.nodal_dofs[2:]]
         rotation[mesh.nodal_dofs[0]], rotation[mesh.nodal_dofs[1]] = -r[1], r[0]
         rotation[mesh.nodal_dofs[2]], rotation[mesh.nodal_dofs[3]] = -a[1], a[0]
-        row["gravity_moment"] = float(model.gravity_vector @ rotation)
+        row["gravity_moment"] = float(model.term_of(Gravity).vector @ rotation)
         for p in drive.pulleys:
             row[f"{p.name}.center_x"], row[f"{p.name}.center_y"] = p.center_at(t)[0]
         rows.append(row)
@@ -640,8 +642,10 @@ def test_stationary_drive_that_does_not_settle_says_what_to_raise(tmp_path):
     with pytest.raises(sb.AnalysisFailed) as failure:
         sb.run(sb.Scene.from_dict(data), out=tmp_path)
     assert "active_set_passes (this run: 1)" in str(failure.value)
-    assert (tmp_path / "summary.json").exists()
-
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    # the files hold the static state: no pulley torques of an unsolved state are reported
+    assert summary["written_state"] == "the static state"
+    assert "pulleys" not in summary and "gauge_force" not in summary
 
 
 def test_stationary_vector_drive_that_fails_names_its_start(tmp_path):

@@ -28,6 +28,8 @@ from skfem_belt.contact import RollContact
 from skfem_belt.pulleys import Pulley, Pulleys
 from skfem_belt.solvers.newton import newton
 
+from helpers import contact_part, contact_term, frozen_branches, pair_count
+
 ROOT = Path(__file__).resolve().parents[1]
 # friction laws the package offers: eq 49 along t_roll from the tangential slip rate, and (if
 # RollContact takes ``friction``) eq 49 as written, from the whole relative velocity
@@ -74,7 +76,8 @@ def moving_state(kind, seed=0, law=None):
     both ways, plus 5e-5 m/s of noise; the driven pulley turns at rolling speed.
     """
     model = sb.build_model(sb.Scene.from_dict(moving_scene(kind, law)))
-    equations, branches = model.stationary_solver(load=0.5, speed=0.0)
+    problem = model.steady(sb.Conditions(load=0.5, speed=0.0))
+    equations, branches = problem.equations, problem.branches
     static = newton(equations, model.initial(), sb.NewtonSettings(), model.dof_scale,
                     model.force_scale, branches=branches)
     assert static.converged
@@ -97,43 +100,8 @@ def moving_state(kind, seed=0, law=None):
     return model, q, v, a, t
 
 
-def contact_term(model):
-    return next(term for term in model.terms if isinstance(term, RollContact))
-
-
 def is_vector(contact):
-    return bool(getattr(contact, "vector_law", False))
-
-
-def pair_count(contact):
-    """(point, pulley) pairs; the branch array holds their codes first, and for the vector
-    law the held slip directions (x components, then y components) after them."""
-    return getattr(contact, "n_pairs", contact.n_branches)
-
-
-def frozen_branches(contact, codes, directions=None):
-    """A branch array for ``model.evaluate(active=...)`` from one code per pair (and, for the
-    vector law, a unit slip direction per pair)."""
-    n = pair_count(contact)
-    if contact.n_branches == n:
-        return np.asarray(codes, dtype=np.int8)
-    out = np.zeros(contact.n_branches)
-    out[:n] = codes
-    if directions is not None:
-        out[n:2 * n], out[2 * n:3 * n] = directions[:, 0], directions[:, 1]
-    return out
-
-
-def contact_part(model, q, v, a, t, active, coefficients=None):
-    """Residual (and Jacobian) of the contact alone: the model with the branches ``active``
-    minus the model with every branch frozen off (no contact pairs at all)."""
-    off = np.zeros(np.shape(active))
-    off = off.astype(np.asarray(active).dtype)
-    if coefficients is None:
-        return (model.evaluate(q, v, a, t, jacobian=False, active=active)[0]
-                - model.evaluate(q, v, a, t, jacobian=False, active=off)[0])
-    return (model.evaluate(q, v, a, t, coefficients=coefficients, active=active)[1]
-            - model.evaluate(q, v, a, t, coefficients=coefficients, active=off)[1]).toarray()
+    return contact.vector_law
 
 
 def point_gaps(model, q_full, t):
@@ -521,11 +489,17 @@ def test_far_away_pulleys_change_nothing():
     model, q, v, a, t = moving_state("ale")
     data = moving_scene("ale")
     rng = np.random.default_rng(3)
-    for i in range(40):
+    far = []
+    while len(far) < 40:
         angle, distance = rng.uniform(0, 2 * np.pi), rng.uniform(2.0, 10.0)
-        data["pulley"].append({"name": f"far{i}", "radius": float(rng.uniform(0.05, 0.5)),
-                               "center": [distance * np.cos(angle), distance * np.sin(angle)],
-                               "omega": float(rng.uniform(-10, 10))})
+        pulley = {"name": f"far{len(far)}", "radius": float(rng.uniform(0.05, 0.5)),
+                  "center": [distance * np.cos(angle), distance * np.sin(angle)],
+                  "omega": float(rng.uniform(-10, 10))}
+        # rigid pulleys may not overlap (the scene refuses it): draw again where they would
+        if all(np.hypot(*np.subtract(pulley["center"], p["center"])) >= pulley["radius"]
+               + p["radius"] for p in far):
+            far.append(pulley)
+    data["pulley"] += far
     data["path"]["pulleys"] = ["driver", "driven"]
     crowded = sb.build_model(sb.Scene.from_dict(data))
     assert crowded.n == model.n

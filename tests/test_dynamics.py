@@ -51,7 +51,7 @@ def moving_string_mode():
     v0 = 0.5 * C_WAVE
     model = span_model(20, 1e-7, v0=v0)
     qs = sb.solve_static(model, 1, settings=TIGHT, v0=v0).final
-    _, mats = model.evaluate(qs, v0=v0, separate=True)
+    _, mats = model.evaluate(qs, conditions=sb.Conditions(v0=v0), separate=True)
     K, C, M = (mats[k].toarray() for k in "KCM")
     n = K.shape[0]
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -C]])

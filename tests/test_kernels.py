@@ -15,7 +15,8 @@ from skfem_belt import forms
 from skfem_belt.functions import PiecewiseLinear
 from skfem_belt.elastica import damping_density, elastica_density, material_curvature
 from skfem_belt.kernels import DampingKernel, ElasticKernel, ElementTables, material_velocity
-from skfem_belt.loads import NodalLoad
+import skfem_belt as sb
+from skfem_belt.terms import NodalLoad
 from skfem_belt.mesh import BeltMesh
 from skfem_belt.model import BeltModel, Support
 from skfem_belt.path import arc, circle, line
@@ -203,8 +204,8 @@ def test_model_fast_and_forms_assembly_agree(kind):
     fast, slow = models["fast"], models["forms"]
     qf = q[fast.free]
     v, a = rng.standard_normal(fast.n), rng.standard_normal(fast.n)
-    Rf, Jf = fast.evaluate(qf, v, a, t=0.3, load=0.8, coefficients=(1.0, 40.0, 900.0))
-    Rs, Js = slow.evaluate(qf, v, a, t=0.3, load=0.8, coefficients=(1.0, 40.0, 900.0))
+    Rf, Jf = fast.evaluate(qf, v, a, 0.3, sb.Conditions(load=0.8), coefficients=(1.0, 40.0, 900.0))
+    Rs, Js = slow.evaluate(qf, v, a, 0.3, sb.Conditions(load=0.8), coefficients=(1.0, 40.0, 900.0))
     assert rel_diff(Rf, Rs) < 1e-12
     assert rel_diff(Jf.toarray(), Js.toarray()) < 1e-12
     _, parts_f = fast.evaluate(qf, v, a, separate=True)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from skfem_belt.loads import NodalLoad
+import skfem_belt as sb
+from skfem_belt.terms import NodalLoad
 from skfem_belt.mesh import BeltMesh
 from skfem_belt.model import BeltModel, Support
 from skfem_belt.path import arc
@@ -119,8 +120,8 @@ def test_model_places_load_residual_and_jacobian_at_the_node():
     rng = np.random.default_rng(1)
     q = (1.02 * q0 + 0.01 * rng.standard_normal(q0.size))[model.free]
     factor = 0.6
-    R, J = model.evaluate(q, load=factor)
-    R0, J0 = bare.evaluate(q, load=factor)
+    R, J = model.evaluate(q, conditions=sb.Conditions(load=factor))
+    R0, J0 = bare.evaluate(q, conditions=sb.Conditions(load=factor))
     full = model.expand(q, factor)
     dofs = model.mesh.nodal_dofs[:, node]
     f, df = load.generalised_force(full[dofs[2:]], q0[dofs[2:]])
@@ -139,9 +140,10 @@ def test_model_jacobian_with_point_loads_by_finite_differences():
     model, q0 = cantilever(loads)
     rng = np.random.default_rng(2)
     q = (1.02 * q0 + 0.01 * rng.standard_normal(q0.size))[model.free]
-    _, J = model.evaluate(q, load=0.9)
+    _, J = model.evaluate(q, conditions=sb.Conditions(load=0.9))
     d = rng.standard_normal(model.n)
-    fd = (model.residual(q + STEP * d, load=0.9) - model.residual(q - STEP * d, load=0.9)) / (2 * STEP)
+    at = sb.Conditions(load=0.9)
+    fd = (model.residual(q + STEP * d, conditions=at) - model.residual(q - STEP * d, conditions=at)) / (2 * STEP)
     # the elastic part dominates: same tolerance as in test_kernels (1e-6, measured ~1e-9)
     assert np.abs(fd - J @ d).max() < 1e-6 * np.abs(J @ d).max()
 

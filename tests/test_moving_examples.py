@@ -139,8 +139,8 @@ def test_steady_run_example_stays_in_its_stationary_state(tmp_path):
     assert times == sorted(times) and times[0] == 0.0 and times[-1] == pytest.approx(0.1)
     frames = sorted((out / "frames").glob("*.vtu"))
     assert len(frames) == len(datasets)
-    for d in datasets:
-        assert (out / "frames" / d.get("file")).exists() or (out / d.get("file")).exists()
+    for d in datasets:                      # relative to the .pvd, as ParaView reads them
+        assert (out / d.get("file")).is_file()
     first, final = meshio.read(frames[0]), meshio.read(frames[-1])
     assert np.abs(first.points - final.points).max() < 1e-12
     assert final.points[:, 1].min() == pytest.approx(SAG_MID, rel=1e-6)

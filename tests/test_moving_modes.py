@@ -28,11 +28,12 @@ def span_model(elements, EI, fix=("rx", "ry")):
     mesh = sb.BeltMesh.uniform(L, elements)
     return sb.BeltModel(mesh, sb.Section(EA=EA, EI=EI, rhoA=RHOA),
                         mesh.nodal_values(sb.line([0.0, 0.0], [L, 0.0])),
-                        supports=[sb.Support(0, fix), sb.Support(elements, fix, (D, 0.0))])
+                        supports=[sb.Support(0, fix), sb.Support(elements, fix, (D, 0.0))],
+                        moving=True)
 
 
 def eigenvalues(model, q, v0, count):
-    _, mats = model.evaluate(q, v0=v0, separate=True)
+    _, mats = model.evaluate(q, conditions=sb.Conditions(v0=v0), separate=True)
     return quadratic_eigenvalues(mats["K"], mats["C"], mats["M"], count)
 
 

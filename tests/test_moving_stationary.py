@@ -41,7 +41,7 @@ def span_model(elements, EI, d, fix=("rx", "ry"), gravity=None, EA=EA, rhoA=RHOA
     return sb.BeltModel(mesh, sb.Section(EA=EA, EI=EI, rhoA=rhoA),
                         mesh.nodal_values(sb.line([0.0, 0.0], [L, 0.0])),
                         supports=[sb.Support(0, fix), sb.Support(elements, fix, (d, 0.0))],
-                        gravity=gravity)
+                        gravity=gravity, moving=True)
 
 
 def critical_speed(EI, d, k, exact=True):
@@ -245,7 +245,7 @@ def test_spinning_ring_stretches_uniformly(v0):
     model = sb.BeltModel(mesh, sb.Section(EA=EA_ring, EI=EI, rhoA=rhoA),
                          mesh.nodal_values(sb.circle([0.0, 0.0], R)), K0=1.0 / R,
                          supports=[sb.Support(0, ("rx",)), sb.Support(n // 2, ("rx",)),
-                                   sb.Support(n // 4, ("ry",))])
+                                   sb.Support(n // 4, ("ry",))], moving=True)
     static = sb.solve_static(model, 1, settings=TIGHT).final
     path = continue_in_speed(model, static, 0.0, v0, 5, settings=TIGHT)
     x = mesh.sample(8)

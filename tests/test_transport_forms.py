@@ -17,6 +17,7 @@ from skfem_belt.mesh import BeltMesh
 from skfem_belt.model import BeltModel, Support
 from skfem_belt.path import arc, circle
 from skfem_belt.section import Section
+from skfem_belt.terms import TransportInertia
 from skfem_belt.transport import Transport
 
 from helpers import graded_nodes
@@ -223,7 +224,7 @@ def test_moving_ring_tension_balances_transport():
         mesh = BeltMesh.uniform(2 * np.pi * R_ring, n, closed=True)
         q0 = mesh.nodal_values(circle([0.0, 0.0], R_ring))
         model = BeltModel(mesh, section, q0, K0=1.0 / R_ring, transport=Transport.constant(v0))
-        transport = v0**2 * (model.transport_matrix @ (lam * q0))
+        transport = v0**2 * (model.term_of(TransportInertia).stiffness_matrix @ (lam * q0))
         scale = np.abs(transport).max()
         R = model.residual(lam * q0)
         balanced.append(np.abs(R).max() / scale)

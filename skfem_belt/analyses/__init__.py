@@ -1,22 +1,55 @@
 """Analyses a scene can ask for: ``[analysis] kind``."""
+import numpy as np
+
 from ..build import build_model
-from .common import AnalysisFailed, Result
-from .dynamic import run_dynamic
+from ..schema import SceneError
+from .common import (AnalysisFailed, OutputFolderError, Result, RunInterrupted, check_output,
+                     output_path, prepare_output)
+from .dynamic import check_dynamic, run_dynamic
 from .modes import run_modes
 from .static import run_static
 from .stationary import run_stationary
 
 ANALYSES = {"static": run_static, "stationary": run_stationary, "dynamic": run_dynamic,
             "modes": run_modes}
+RESUMABLE = ("dynamic",)
+CHECKS = {"dynamic": check_dynamic}      # what an analysis refuses before it starts
 
 
-def run(scene, out=None, progress=None, **model_options):
+def check(scene, model):
+    """Raise SceneError(s) for whatever ``run`` would refuse once the model is built: the
+    analysis's own settings, and the model evaluated once at its initial state."""
+    kind = scene["analysis"]["kind"]
+    if kind in CHECKS:
+        CHECKS[kind](scene, model)
+    q, zero = model.initial(), np.zeros(model.n)
+    R, J = model.evaluate(q, zero, zero, 0.0 if kind == "dynamic" else None)
+    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(J.data))):
+        raise SceneError("the model's residual or tangent at the initial state is not finite "
+                         "(check the material and contact values)")
+
+
+def run(scene, out=None, progress=None, terms=(), force=False, resume=False, **model_options):
     """Run a scene (a ``Scene``) and write its outputs; returns a ``Result``.
 
-    Raises ``AnalysisFailed`` (with the partial result, already written) if the solver stops.
+    ``out`` (default: the scene's [output] dir) starts empty: a previous output there is
+    cleared, a folder with other files is refused (``OutputFolderError``) unless ``force``;
+    ``resume`` continues a dynamic run from the folder's state.npz instead.  ``terms`` are
+    further model terms (``FormTerm``s, or any ``terms.base.Term``), added to those the scene
+    asks for.  Raises ``AnalysisFailed`` (with the partial result, already written) if the
+    solver stops, ``RunInterrupted`` (one of them) on Ctrl-C.
     """
-    model = build_model(scene, **model_options)
-    return ANALYSES[scene["analysis"]["kind"]](scene, model, out, progress)
+    kind = scene["analysis"]["kind"]
+    if resume and kind not in RESUMABLE:
+        raise OutputFolderError(f"--resume: a {kind} analysis cannot be resumed")
+    path = output_path(scene, out)
+    check_output(path, force, resume)                # before the model is built: fail fast
+    model = build_model(scene, terms, **model_options)
+    path = prepare_output(path, force, resume)
+    if resume:
+        return ANALYSES[kind](scene, model, path, progress, resume=True)
+    return ANALYSES[kind](scene, model, path, progress)
 
 
-__all__ = ["ANALYSES", "AnalysisFailed", "Result", "run"]
+__all__ = ["ANALYSES", "AnalysisFailed", "OutputFolderError", "Result", "RunInterrupted", "check",
+           "run"]

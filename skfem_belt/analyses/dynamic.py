@@ -1,17 +1,27 @@
 """Dynamic analysis: Newton-Newmark (generalised-alpha family) time stepping with output."""
+from dataclasses import dataclass, replace
+
 import numpy as np
 
+from ..adapt import AdaptSettings, adapt, model_on_nodes
+from ..beltpath import read_mesh
 from ..build import node_of
-from ..output import CsvAppender, PvdSeries, scene_mesh, write_vtu
-from ..plots import plot_profile, plot_pulleys, render
-from ..schema import SceneError
-from ..solvers.dynamics import StepControl, integrate
+from ..contact import RollContact
+from ..drift import ContactDriftWatch, DriftControl
+from ..output import CsvAppender, PvdSeries, scene_parts, write_parts
+from ..plots import plot_profile, plot_pulleys, scene_pulleys
+from ..render import render_run_picture
+from ..schema import Problems, SceneError
+from ..solvers.dynamics import Stats, StepControl, TimeErrorControl, integrate
+from ..solvers.history import HistoryObserver
 from ..solvers.newton import SolverError
+from ..solvers.oversized_steps import POSITION, RATE, OversizedSteps
 from ..solvers.schemes import Scheme
 from ..solvers.statics import solve_static
-from .common import (Clock, Result, finish, load_state, newton_settings, output_dir,
-                     write_state)
-from .stationary import stationary_state
+from .common import (Clock, OutputFolderError, Result, finish, load_state, newton_settings,
+                     save_state, stop_on_interrupt, warn, write_state)
+from .static import StaticProblem
+from .stationary import StationaryProblem, stationary_state, target_speed
 
 
 def make_scheme(analysis):
@@ -26,6 +36,34 @@ def make_scheme(analysis):
         return Scheme.generalized_alpha(analysis["rho_inf"])
     except ValueError as err:
         raise SceneError(f"analysis.scheme = \"{name}\": {err}") from None
+
+
+def step_control(analysis):
+    """``StepControl``, or with ``time_tolerance`` a ``TimeErrorControl``."""
+    steps = (analysis["dt"], analysis.get("dt_min"), analysis.get("dt_max"))
+    try:
+        if analysis.get("time_tolerance") is not None:
+            return TimeErrorControl(*steps, tolerance=analysis["time_tolerance"])
+        return StepControl(*steps)
+    except ValueError as err:
+        raise SceneError(f"analysis.dt: {err}") from None
+
+
+def check_dynamic(scene, model):
+    """Raise what ``run_dynamic`` would refuse before its first step, all problems at once."""
+    analysis = scene["analysis"]
+    problems = Problems()
+    with problems.collect():
+        make_scheme(analysis)
+    with problems.collect():
+        step_control(analysis)
+    for probe in scene["probe"]:
+        with problems.collect():
+            Recorder.probe_x(probe, model)
+    if analysis["initial"] == "file":
+        with problems.collect():
+            load_state(analysis["initial_state"], model)
+    problems.raise_any()
 
 
 def initial_state(scene, model, progress=None):
@@ -53,26 +91,53 @@ def initial_state(scene, model, progress=None):
     return q, v, {"initial_newton_iterations": info["newton_iterations"]}
 
 
+def adapt_before_start(scene, model, out=None, progress=None):
+    """The model on the mesh adapted (``[mesh] adapt``) to the steady state at the scene's
+    full speed: the stationary state with transport elements (a belt drive's, which keeps the
+    contact where it is in the mesh), else the static one; and summary.json's "adapt".  The
+    run then starts from its own ``[analysis] initial`` state on that mesh."""
+    analysis = scene["analysis"]
+    if model.transport is not None:
+        problem = StationaryProblem(scene, target_speed(model), progress)
+    else:
+        problem = StaticProblem(analysis["load_steps"], newton_settings(analysis), progress)
+    adapted = adapt(scene, model, problem, out, progress)
+    return adapted.model, adapted.summary(AdaptSettings.of(scene))
+
+
+def _resumed_mesh_model(scene, model, out):
+    """A resumed run continues on the last mesh its adaptation wrote."""
+    levels = sorted((out / "meshes").glob("level_*.vtu"), key=lambda p: int(p.stem[6:]))
+    if not levels:
+        raise OutputFolderError(f"{out}: no meshes/level_<k>.vtu of the adapted mesh to resume on")
+    return model_on_nodes(scene, read_mesh(levels[-1]).x, like=model)
+
+
 class Recorder:
-    """Writes history.csv after every step and a .vtu frame (in a .pvd series) every N steps."""
+    """Keeps the history (a ``HistoryObserver``, written row by row to history.csv) every
+    ``history_every`` steps and writes a .vtu frame (in a .pvd series) every N steps."""
 
     def __init__(self, out, scene, model):
         self.out, self.model = out, model
+        self.offset = 0                 # steps taken before a resumed run started
         self.every = scene["analysis"]["output_every"]
         self.history_every = scene["analysis"]["history_every"]
         self.points = scene["output"]["vtu_points_per_element"]
-        self.probes = [(p["name"], self._probe_x(p, model), p["quantities"])
+        self.probes = [(p["name"], self.probe_x(p, model), p["quantities"])
                        for p in scene["probe"]]
         self.frames = out / "frames"
         self.frames.mkdir(exist_ok=True)
         self.series = PvdSeries(out / "belt.pvd")
-        self.history = None
+        self.history = HistoryObserver(self.row)
+        self.history_csv = None
         self.last_row = None
         self.steps = 0
         self.iterations = 0
+        self.time_error_max = 0.0       # of the steps of this run (after a resume: since it)
+        self.restart_parts = []         # callables: further arrays a resumed run needs
 
     @staticmethod
-    def _probe_x(probe, model):
+    def probe_x(probe, model):
         at = probe["at"]
         mesh = model.mesh
         if at == "start":
@@ -84,9 +149,11 @@ class Recorder:
                              f"({mesh.length:g} m)")
         return at
 
-    def row(self, t, q_full, v_full, h, iterations):
+    def row(self, step):
+        t, q_full, v_full = step.t, self.model.expand(step.q), self.model.expand_rate(step.v)
         energies = self.model.energies(q_full, v_full, t)
-        row = {"t": t, "dt": h, "newton_iterations": iterations}
+        row = {"t": t, "dt": step.h, "newton_iterations": step.iterations,
+               "time_error": getattr(step, "time_error", 0.0)}
         row.update({f"{k}_energy": v for k, v in energies.items()})
         row["belt_angular_momentum"] = self.model.angular_momentum(q_full, v_full, t)
         row["tangential_displacement"] = self.model.tangential_displacement(q_full)
@@ -97,60 +164,130 @@ class Recorder:
         return row
 
     def __call__(self, step):
-        self.steps = step.index
+        self.steps = index = self.offset + step.index
         self.iterations += step.iterations
-        self._record(step, step.index % self.history_every == 0, step.index % self.every == 0)
+        self.time_error_max = max(self.time_error_max, getattr(step, "time_error", 0.0))
+        self._record(step, index % self.history_every == 0, index % self.every == 0)
 
     def finish(self, step):
         """The last state goes into history.csv and the .pvd series if it is not there yet."""
         self._record(step, self.last_row != step.t,
-                     bool(self.series.frames) and self.series.frames[-1][0] != step.t)
+                     not self.series.times or step.t > self.series.times[-1])
 
     def _record(self, step, history, frame):
-        if not (history or frame):
-            return
-        q_full = self.model.expand(step.q)
-        v_full = self.model.expand_rate(step.v)
         if history:
-            row = self.row(step.t, q_full, v_full, step.h, step.iterations)
-            if self.history is None:
-                self.history = CsvAppender(self.out / "history.csv", row)
-            self.history.append(row)
+            row = self.history.record(step)
+            if self.history_csv is None:
+                self.history_csv = CsvAppender(self.out / "history.csv", self.history.columns)
+            self.history_csv.append(row)
             self.last_row = step.t
         if frame:
+            q_full, v_full = self.model.expand(step.q), self.model.expand_rate(step.v)
             self.frame(step.t, q_full, v_full)
+            if step.a is not None:     # a restart state beside each frame: --resume's start
+                save_state(self.out / "state.npz", q_full, v_full, step.t,
+                           **self.restart(step))
+
+    def restart(self, step):
+        """What state.npz needs besides q, v and t for a run to resume at ``step``: the
+        scheme's acceleration, the step size and the counts so far."""
+        if step.a is None:
+            return {}
+        out = {"a": self.model.expand_rate(step.a), "h": step.h, "index": self.steps,
+               "iterations": self.iterations}
+        for part in self.restart_parts:
+            out.update(part())
+        return out
+
+    def resume(self, state):
+        """Continue the files of a run stopped at ``state`` (a ``Restart``): history rows and
+        frames after it (written after the state was saved) are dropped."""
+        self.offset, self.steps, self.iterations = state.index, state.index, state.iterations
+        self.series = PvdSeries.resume(self.out / "belt.pvd", until=state.t)
+        columns, rows = _read_history(self.out / "history.csv", until=state.t)
+        if rows:
+            self.history.columns, self.history.rows = columns, rows
+            self.history_csv = CsvAppender(self.out / "history.csv", columns)
+            for row in rows:
+                self.history_csv.append(dict(zip(columns, row)))
+            self.last_row = rows[-1][columns.index("t")]
 
     def frame(self, t, q_full, v_full):
-        path = self.frames / f"belt_{len(self.series.frames):05d}.vtu"
-        write_vtu(path, scene_mesh(self.model, q_full, v_full, t, self.points))
-        self.series.add(t, path.relative_to(self.out))
+        parts = scene_parts(self.model, q_full, v_full, t, self.points)
+        self.series.add(t, write_parts(self.frames, parts, t, f"_{len(self.series.times):05d}"))
 
     def close(self):
-        if self.history is not None:
-            self.history.close()
+        if self.history_csv is not None:
+            self.history_csv.close()
 
 
-def run_dynamic(scene, model, out=None, progress=None):
+def run_dynamic(scene, model, out=None, progress=None, resume=False):
+    """``resume``: continue from the state.npz in ``out`` of a run that was stopped."""
     analysis = scene["analysis"]
-    out = output_dir(scene, out)
     clock = Clock()
     scheme = make_scheme(analysis)
-    try:
-        control = StepControl(analysis["dt"], analysis.get("dt_min"), analysis.get("dt_max"))
-    except ValueError as err:
-        raise SceneError(f"analysis.dt: {err}") from None
+    control = step_control(analysis)
     settings = newton_settings(analysis)
     summary = {"kind": "dynamic", "scheme": scheme.name, "alpha_m": scheme.alpha_m,
                "alpha_f": scheme.alpha_f, "beta": scheme.beta, "gamma": scheme.gamma}
+    adapt_warnings = []
+    if AdaptSettings.of(scene) is not None:
+        if resume:
+            model = _resumed_mesh_model(scene, model, out)
+        else:
+            model, summary["adapt"] = adapt_before_start(scene, model, out, progress)
+            adapt_warnings = [summary["adapt"]["warning"]] if "warning" in summary["adapt"] else []
     recorder = Recorder(out, scene, model)
-    failure, last = None, None
+    failure, last, interrupted = None, None, False
+    watch = None                        # oversized steps, without a time tolerance
+    stats = Stats()                     # counted into as the loop goes: kept if it stops
+    ticker = getattr(progress, "time_step", None)   # a progress bar that wants every step
+
+    drift = drift_control(scene, model)
+    if drift is not None:
+        recorder.restart_parts.append(drift.state)
+    contact_watch = None
+
+    def observe(step):
+        if drift is not None:
+            drift(step)
+        recorder(step)
+        if watch is not None:
+            watch(step)
+        if contact_watch is not None:
+            contact_watch(step)
+        if ticker is not None:
+            ticker(step, analysis["t_end"])
+        if stop.requested:
+            raise _Stopped(step)
+
     try:
-        q0, v0, note = initial_state(scene, model, progress)
-        summary.update(note)
-        last = _Start(q0, v0)
-        recorder(last)
-        last = integrate(model, q0, v0, 0.0, analysis["t_end"], scheme, control, settings,
-                         observer=recorder, stops=model.breakpoints(), progress=progress)
+        with stop_on_interrupt() as stop:
+            if resume:
+                last = _load_restart(out / "state.npz", model)
+                if drift is not None:
+                    with np.load(out / "state.npz") as saved:
+                        drift.restore(saved)
+                recorder.resume(last)
+                summary["resumed_at_t"] = last.t
+                control = replace(control, dt=min(max(last.h, control.dt_min), control.dt_max))
+            else:
+                q0, v0, note = initial_state(scene, model, progress)
+                summary.update(note)
+                last = _Start(q0, v0)
+                recorder(last)
+                contact = model.term_of(RollContact)
+                if contact is not None:
+                    contact_watch = ContactDriftWatch(model, contact, model.expand(q0),
+                                                      model.expand_rate(v0))
+                if not isinstance(control, TimeErrorControl):
+                    watch = OversizedSteps(watched_groups(model), q0, v0)
+            if last.t < analysis["t_end"]:
+                last = integrate(model, last.q, last.v, last.t, analysis["t_end"], scheme,
+                                 control, settings, observer=observe, a0=last.a,
+                                 stops=model.breakpoints(), progress=progress, stats=stats)
+    except _Stopped as stopped:
+        last, interrupted = stopped.step, True
     except SolverError as err:
         failure = str(err)
         last = err.last if err.last is not None else last
@@ -161,30 +298,114 @@ def run_dynamic(scene, model, out=None, progress=None):
     if last is None:                                   # the initial state could not be found
         last = _Start(model.initial(), np.zeros(model.n))
     q_full, v_full = model.expand(last.q), model.expand_rate(last.v)
-    summary.update({"converged": failure is None, "t": last.t, "steps": recorder.steps,
-                    "newton_iterations": recorder.iterations, "wall_time_s": clock.elapsed})
+    summary.update({"converged": failure is None and not interrupted, "t": last.t,
+                    "steps": recorder.steps, "newton_iterations": recorder.iterations,
+                    "wall_time_s": clock.elapsed, "stats": stats.summary(),
+                    "time_error_max": recorder.time_error_max,
+                    "warnings": warn(adapt_warnings
+                                     + (watch.warnings() if watch is not None else [])
+                                     + (contact_watch.warnings() if contact_watch else []))})
     if failure:
         summary["error"] = failure
+    summary["interrupted"] = interrupted
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q_full, v_full, last.t,
-                                 extra_columns=("speed",))
-    _pictures(out, scene, model, q_full, v_full, last.t, profile)
+                                 extra_columns=("speed",), restart=recorder.restart(last))
+    _pictures(out, scene, last.t, profile)
     result = Result("dynamic", failure is None, summary, model, q_full, v_full, nodes=nodes,
                     profile=profile, out=out, extra={"history": out / "history.csv"})
     return finish(out, result, failure)
 
 
-def _pictures(out, scene, model, q_full, v_full, t, profile):
+def drift_control(scene, model):
+    """The control of the transport speed that keeps a belt following a pulley from drifting
+    through its mesh ([transport] follow and drift_time > 0), or None."""
+    transport = scene.get("transport")
+    if not transport or "follow" not in transport or transport["drift_time"] == 0.0:
+        return None
+    return DriftControl(model, transport["drift_time"])
+
+
+def watched_groups(model):
+    """What ``OversizedSteps`` watches: each free pulley's angular velocity and the belt's
+    positions (free indices)."""
+    groups = {}
+    for term in model.terms:
+        if getattr(term, "cyclic", False) and hasattr(term, "pulleys"):
+            for k, dof in zip(term.free, term.dofs()):
+                groups[f"{term.pulleys[k].name}.omega"] = (RATE, model.pattern.reduced[dof])
+    positions = model.pattern.reduced[model.mesh.nodal_dofs[:2].ravel()]
+    groups["the belt's displacement"] = (POSITION, positions[positions >= 0])
+    return groups
+
+
+def _pictures(out, scene, t, profile):
     """omega.png (pulleys), profile.png (along the belt) and belt.png (pyvista)."""
-    names = [p["name"] for p in scene["pulley"]]
+    pulleys = scene_pulleys(scene.data)
+    names = [name for name, _ in pulleys]
     if names and (out / "history.csv").exists():
         plot_pulleys(out / "omega.png", out / "history.csv", names)
-    plot_profile(out / "profile.png", profile)
-    render(str(out / "belt.png"), scene_mesh(model, q_full, v_full, t))
+    plot_profile(out / "profile.png", profile, t, pulleys)
+    render_run_picture(out, names)
 
 
 class _Start:
-    """The initial state, recorded like a step (t = 0, no step taken)."""
+    """The initial state, recorded like a step (t = 0, no step taken; the scheme's
+    acceleration comes from the equations of motion)."""
 
     def __init__(self, q, v):
         self.t, self.q, self.v, self.h, self.iterations, self.index = 0.0, q, v, 0.0, 0, 0
+        self.a = None
+
+
+class _Stopped(Exception):
+    """Ctrl-C was pressed: the loop stops after ``step``, which is recorded."""
+
+    def __init__(self, step):
+        super().__init__()
+        self.step = step
+
+
+@dataclass
+class Restart:
+    """A saved state a stopped run resumes from (free DOFs), recorded like a step."""
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    h: float
+    index: int
+    iterations: int = 0
+
+
+def _load_restart(path, model):
+    q, v = load_state(path, model)
+    with np.load(path) as data:
+        if "a" not in data:
+            raise OutputFolderError(f"{path}: not the state of a stopped dynamic run "
+                                    "(nothing to resume)")
+        return Restart(float(data["t"]), q, v, data["a"][model.free], float(data["h"]),
+                       int(data["index"]), int(data["iterations"]))
+
+
+def _read_history(path, until):
+    """(columns, rows as tuples) of history.csv up to time ``until``; ([], []) if none."""
+    if not path.is_file():
+        return [], []
+    with open(path) as file:
+        lines = file.read().splitlines()
+    if not lines:
+        return [], []
+    columns = lines[0].split(",")
+    at = columns.index("t")
+    rows = []
+    for line in lines[1:]:
+        values = line.split(",")
+        if len(values) != len(columns):          # a row cut short when the run was killed
+            break
+        row = tuple(float(v) for v in values)
+        if row[at] > until:
+            break
+        rows.append(row)
+    return columns, rows

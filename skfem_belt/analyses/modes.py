@@ -5,7 +5,7 @@ from ..output import write_csv
 from ..plots import plot_modes
 from ..solvers.eigen import classify, quadratic_eigenvalues
 from ..solvers.newton import SolverError, newton
-from .common import Clock, Result, finish, newton_settings, output_dir, write_state
+from .common import Clock, Result, finish, newton_settings, write_state
 from .stationary import stationary_state, target_speed
 
 
@@ -13,14 +13,14 @@ def modes_at(model, z, v0, count):
     """Eigenvalues (complex, one per conjugate pair) of the linearisation about the stationary
     state z at speed v0."""
     q, v = model.split_stationary(z)
-    _, mats = model.evaluate(q, v, v0=v0, separate=True,
-                             active=model.branches(q, v, v0=v0))
+    conditions = model.conditions(v0=v0)
+    _, mats = model.evaluate(q, v, None, None, conditions, separate=True,
+                             active=model.branches(q, v, None, None, conditions))
     return quadratic_eigenvalues(mats["K"], mats["C"], mats["M"], count)
 
 
 def run_modes(scene, model, out=None, progress=None):
     analysis = scene["analysis"]
-    out = output_dir(scene, out)
     clock = Clock()
     settings = newton_settings(analysis)
     speeds = sorted(analysis.get("v0_values", [target_speed(model)]))
@@ -34,9 +34,9 @@ def run_modes(scene, model, out=None, progress=None):
     for v0 in speeds:
         if failure:
             break
-        equations, branches = model.stationary_solver(v0=v0)
-        result = newton(equations, q, settings, model.dof_scale, model.force_scale,
-                        branches=branches)
+        problem = model.steady(model.conditions(v0=v0))
+        result = newton(problem.equations, q, settings, model.dof_scale, model.force_scale,
+                        branches=problem.branches)
         iterations += result.iterations
         if not result.converged:
             failure = f"no stationary state at v0 = {v0:g} m/s ({result.reason})"
@@ -62,7 +62,8 @@ def run_modes(scene, model, out=None, progress=None):
         plot_modes(out / "modes.png", rows)
     first = {kind: next((s["v0"] for s in per_speed if s["stability"] == kind), None)
              for kind in ("divergence", "flutter")}
-    summary = {"kind": "modes", "converged": failure is None, "wall_time_s": clock.elapsed,
+    summary = {"kind": "modes", "warnings": [], "converged": failure is None,
+               "wall_time_s": clock.elapsed,
                "newton_iterations": iterations, "speeds": per_speed,
                "divergence": first["divergence"] is not None, "divergence_v0": first["divergence"],
                "flutter": first["flutter"] is not None, "flutter_v0": first["flutter"]}

@@ -9,10 +9,14 @@ law (eq 49 as written) starts from the tangential law's steady state.
 """
 import numpy as np
 
-from ..solvers.newton import SolverError
+from ..adapt import AdaptSettings, adapt, transfer
+from ..contact import RollContact
+from ..pulleys import Pulleys
+from ..solvers.newton import SolverError, newton
 from ..solvers.stationary import CriticalSpeed, continue_in_speed, zero_drift_speed
 from ..solvers.statics import solve_static
-from .common import Clock, Result, finish, newton_settings, output_dir, write_state
+from ..terms import GaugeSpring
+from .common import Clock, Result, finish, newton_settings, warn, write_state
 
 
 def target_speed(model):
@@ -20,14 +24,18 @@ def target_speed(model):
     return model.speed(None)[0]
 
 
-def stationary_state(scene, model, v0, progress=None):
-    """Static equilibrium (load stepping) and then continuation in v0 up to ``v0``.
+def stationary_state(scene, model, v0, progress=None, start=None):
+    """Static equilibrium (load stepping) and then continuation in v0 up to ``v0``; from
+    ``start`` = (z, transport speed) of a nearby stationary state instead (a state
+    transferred to a new mesh by ``adapt``), one solve at ``v0`` from there.
 
-    Returns (q_free, info dict, failure message or None).
+    Returns (z, info dict, failure message or None).
     """
     analysis = scene["analysis"]
     settings = newton_settings(analysis)
     info = {"newton_iterations": 0, "v0": v0}
+    if start is not None:
+        return _from_start(scene, model, v0, start, settings, info)
     try:
         static = solve_static(model, analysis["load_steps"], settings=settings, v0=0.0,
                               progress=progress)
@@ -70,8 +78,8 @@ def _steady_drive(scene, model, v0, static, settings, info):
     drive run up in time renews them with the tension the belt brings in (the state this
     solve finds: the end of a long dynamic run, see tests/test_belt_drive.py).
     """
-    contact = next((t for t in model.terms if hasattr(t, "vector_law")), None)
-    gauge = next((t for t in model.terms if getattr(t, "steady_only", False)), None)
+    contact = model.term_of(RollContact)
+    gauge = model.term_of(GaugeSpring)
     if model.transport is None or gauge is None:
         return static.final, info, ("a stationary belt drive needs transport elements "
                                     "([transport]) on a closed belt held only by its pulleys")
@@ -102,39 +110,101 @@ def _steady_drive(scene, model, v0, static, settings, info):
     return z, info, None
 
 
+def _from_start(scene, model, v0, start, settings, info):
+    z, v_start = start
+    try:
+        if scene["pulley"]:
+            gauge = model.term_of(GaugeSpring)
+            v_steady, z, count = zero_drift_speed(model, z, v0, gauge, settings,
+                                                  start=(z, v_start))
+            info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
+        else:
+            problem = model.steady(model.conditions(v0=v0))
+            result = newton(problem.equations, z, settings, model.dof_scale, model.force_scale,
+                            branches=problem.branches)
+            if not result.converged:
+                raise SolverError(f"no stationary state at v0 = {v0:g} m/s ({result.reason})",
+                                  last=None)
+            z, count = result.x, result.iterations
+    except SolverError as err:
+        return z, info, f"stationary state from the transferred one: {err}"
+    info["newton_iterations"] += count
+    return z, info, None
+
+
+class StationaryProblem:
+    """The stationary state at transport speed ``v0`` as the ``adapt`` loop solves it: from the
+    static state on its first mesh, from the transferred stationary state (shape, pulley
+    rates and transport speed) on the next."""
+
+    def __init__(self, scene, v0, progress=None):
+        self.scene, self.v0, self.progress = scene, v0, progress
+
+    def solve(self, model, start):
+        z, info, failure = stationary_state(self.scene, model, self.v0, self.progress, start)
+        return (z, info), failure
+
+    @staticmethod
+    def state(model, solution):
+        q, v = model.split_stationary(solution[0])
+        return model.expand(q), model.expand_rate(v)
+
+    def start(self, old, new, solution):
+        q_full, v_full = (transfer(old, new, f) for f in self.state(old, solution))
+        z = q_full[new.free]
+        z[new.cyclic] = v_full[new.free][new.cyclic]
+        return z, solution[1]["v0"]
+
+
 def _pulley_states(model, q_full, v_full, speed, v0):
     """{name: {omega [rad/s], torque [N m] of the belt on it}} in a steady state reached at
     speed factor ``speed`` and transport speed ``v0``."""
-    drive = next((t for t in model.terms if hasattr(t, "pulleys") and hasattr(t, "state")), None)
-    contact = next((t for t in model.terms if hasattr(t, "report")), None)
+    drive = model.term_of(Pulleys)
+    contact = model.term_of(RollContact)
     if drive is None:
         return {}
-    state = drive.state(q_full, v_full, None, speed=speed)
-    torque = (contact.report(model, q_full, v_full, None, v0, speed=speed)["torque"]
+    steady = model.conditions(speed=speed)
+    state = drive.state(q_full, v_full, None, steady)
+    torque = (contact.report(model, q_full, v_full, None, v0, steady)["torque"]
               if contact is not None else np.zeros(len(drive.pulleys)))
     return {p.name: {"omega": float(state.omega[k]), "torque": float(torque[k])}
             for k, p in enumerate(drive.pulleys)}
 
 
 def run_stationary(scene, model, out=None, progress=None):
-    out = output_dir(scene, out)
     clock = Clock()
     v0 = target_speed(model)
-    z, info, failure = stationary_state(scene, model, v0, progress)
+    adapted = None
+    if AdaptSettings.of(scene) is not None:
+        adapted = adapt(scene, model, StationaryProblem(scene, v0, progress), out, progress)
+        model, (z, info) = adapted.model, adapted.solution
+        failure = adapted.warning if adapted.failed else None
+    else:
+        z, info, failure = stationary_state(scene, model, v0, progress)
     q, v = model.split_stationary(z)
     q_full, v_full = model.expand(q), model.expand_rate(v)
-    summary = {"kind": "stationary", "converged": failure is None, "wall_time_s": clock.elapsed,
+    summary = {"kind": "stationary", "warnings": [], "converged": failure is None,
+               "wall_time_s": clock.elapsed,
                "newton_iterations": info.pop("newton_iterations"), "v0_target": v0}
     summary.update(info)
     if failure:
         summary["error"] = failure
-    pulleys = _pulley_states(model, q_full, v_full, info.get("speed_factor") or 0.0,
-                             summary["v0"])
-    if pulleys:
-        summary["pulleys"] = pulleys
-    gauge = next((t for t in model.terms if hasattr(t, "steady_only")), None)
-    if gauge is not None:
-        summary["gauge_force"] = gauge.force(q_full)
+    if failure:
+        # the files hold the last state that was solved, not a stationary one: report no
+        # pulley torques or gauge force of it as if they were the steady state's
+        summary["written_state"] = ("the static state" if scene["pulley"] else
+                                    f"the last converged state (v0 = {summary['v0']:g} m/s)")
+    else:
+        pulleys = _pulley_states(model, q_full, v_full, info.get("speed_factor") or 0.0,
+                                 summary["v0"])
+        if pulleys:
+            summary["pulleys"] = pulleys
+        gauge = model.term_of(GaugeSpring)
+        if gauge is not None:
+            summary["gauge_force"] = gauge.force(q_full)
+    if adapted is not None:
+        summary["adapt"] = adapted.summary(AdaptSettings.of(scene))
+        summary["warnings"] += warn([adapted.warning] if adapted.warning else [])
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q_full, v_full, v0=summary["v0"],
                                  extra_columns=("speed",))

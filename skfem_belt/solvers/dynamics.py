@@ -3,23 +3,77 @@
 The problem is anything with ``evaluate(q, v, a, t, coefficients=(cK, cC, cM), jacobian=True,
 active=None)`` returning the residual and cK dR/dq + cC dR/dv + cM dR/da (or None), plus
 ``dof_scale`` and ``force_scale`` for Newton's convergence test; optionally ``branches(q, v, a,
-t)`` for piecewise-smooth problems (see ``newton``).  The time loop knows nothing about belts: the scheme (``schemes.Scheme``)
-says how a step is formed, the ``StepControl`` how long the next one is, the ``observer`` what
-is recorded.  Kept apart as in diffrax (solver, step-size controller, saved output).
+t)`` for piecewise-smooth problems (see ``newton``).  The time loop knows nothing about belts:
+the scheme (``schemes.Scheme``) says how a step is formed, the step-size controller (the
+protocol ``StepSizeController``; ``StepControl`` by default) how long the next one is and
+whether a step stands, the ``observer`` what is recorded (``history.HistoryObserver`` keeps
+rows in memory).  Kept apart as in diffrax (solver, step-size controller, saved output);
+``integrate`` returns a ``Solution``: the last step and the ``Stats`` of the run.
 """
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
+from typing import Protocol
 
 import numpy as np
 
-from .newton import NewtonResult, NewtonSettings, SolverError, factorize, newton
+from .newton import NewtonResult, NewtonSettings, SolverError, Work, newton
+
+NEWTON_FAILED = "newton"          # why an attempt was rejected: Newton did not converge,
+UNSETTLED = "unsettled"           # or the branches of a piecewise-smooth law did not settle,
+TIME_ERROR = "time_error"         # or the step's time error estimate is above the tolerance
 
 
-@dataclass(frozen=True)
+@dataclass
+class Step:
+    """One accepted step: the state at its end, its length ``h``, what its solve did, the
+    sizes of its Newton updates (max |dx_i| / scale_i, one per iteration) and the estimate
+    of its local time-discretisation error: ``error`` in q's own units (``Scheme.local_error``)
+    and ``time_error``, its max |error_i| / scale_i (the scale of Newton's updates)."""
+
+    t: float
+    q: np.ndarray
+    v: np.ndarray
+    a: np.ndarray
+    h: float
+    index: int
+    work: Work = field(default_factory=Work)
+    updates: list = field(default_factory=list)
+    error: np.ndarray = None
+    time_error: float = 0.0
+
+    @property
+    def iterations(self):
+        return self.work.iterations
+
+
+class StepSizeController(Protocol):
+    """How long the steps are.  A controller may keep state: ``first_step`` starts a run.
+
+    The loop asks ``reason_to_reject`` about every step whose Newton solve converged (a time
+    error controller refuses a step whose error estimate is too large); a rejected attempt,
+    for that reason or the solver's (``NEWTON_FAILED``, ``UNSETTLED``), goes to ``reject``
+    with the length that failed, an accepted step to ``accept`` with the step size proposed
+    last (the step taken, ``step.h``, is shorter where it lands on a stop).  The run stops
+    when ``reject`` proposes less than ``dt_min``.
+    """
+
+    dt_min: float
+
+    def first_step(self) -> float: ...
+
+    def reason_to_reject(self, step: Step) -> str: ...
+
+    def accept(self, h: float, step: Step) -> float: ...
+
+    def reject(self, h: float, reason: str) -> float: ...
+
+
+@dataclass
 class StepControl:
-    """Step sizes [s]: start with ``dt``, halve (``shrink``) when a step fails (Newton does not
-    converge, or the branches of a piecewise-smooth law do not settle), grow by ``grow`` after
-    ``patience`` consecutive steps that succeeded; always within [dt_min, dt_max]."""
+    """Step sizes [s]: start with ``dt``, shrink by ``shrink`` when a step fails (Newton does
+    not converge, or the branches of a piecewise-smooth law do not settle), grow by ``grow``
+    after ``patience`` consecutive steps that succeeded; always within [dt_min, dt_max].
+    A ``StepSizeController`` that accepts every converged step."""
 
     dt: float
     dt_min: float = None
@@ -27,62 +81,150 @@ class StepControl:
     shrink: float = 0.5
     grow: float = 2.0
     patience: int = 4
+    _streak: int = field(default=0, init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if not self.dt > 0.0:
             raise ValueError(f"the time step dt must be positive, got {self.dt}")
-        object.__setattr__(self, "dt_min", self.dt * 1e-4 if self.dt_min is None else self.dt_min)
-        object.__setattr__(self, "dt_max", self.dt if self.dt_max is None else self.dt_max)
+        self.dt_min = self.dt * 1e-4 if self.dt_min is None else self.dt_min
+        self.dt_max = self.dt if self.dt_max is None else self.dt_max
         if not 0.0 < self.dt_min <= self.dt <= self.dt_max:
             raise ValueError(f"time steps must satisfy 0 < dt_min <= dt <= dt_max (got "
                              f"{self.dt_min}, {self.dt}, {self.dt_max})")
         if not (0.0 < self.shrink < 1.0 and self.grow >= 1.0):
             raise ValueError("step control needs 0 < shrink < 1 and grow >= 1")
 
+    def first_step(self):
+        self._streak = 0
+        return self.dt
+
+    def reason_to_reject(self, step):
+        return ""
+
+    def accept(self, h, step):
+        self._streak += 1
+        if self._streak < self.patience:
+            return h
+        self._streak = 0
+        return min(h * self.grow, self.dt_max)
+
+    def reject(self, h, reason):
+        self._streak = 0
+        return h * self.shrink
+
 
 @dataclass
-class Step:
-    """One accepted step: the state at its end and how it was reached."""
+class TimeErrorControl(StepControl):
+    """Steps whose ``Step.time_error`` (the scaled local error estimate) stays below
+    ``tolerance``: a longer one is rejected, and the next step is sized for the tolerance,
+    h (safety tolerance / error)^(1/3) (the local error of the second-order schemes goes with
+    h^3), by a factor between ``shrink`` and ``grow``.  Newton failures shrink as in
+    ``StepControl``.  ``dt`` is the first step, ``dt_max`` (default 100 dt) the longest."""
 
-    t: float
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    h: float
-    iterations: int
-    index: int
+    tolerance: float = None
+    safety: float = 0.8
+    _error: float = field(default=0.0, init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        if self.dt_max is None:
+            self.dt_max = 100.0 * self.dt
+        super().__post_init__()
+        if not (self.tolerance is not None and self.tolerance > 0.0):
+            raise ValueError(f"the time tolerance must be positive, got {self.tolerance}")
+
+    def _sized(self, h, error):
+        factor = self.safety * (self.tolerance / error) ** (1.0 / 3.0) if error > 0 else self.grow
+        return min(h * min(max(factor, self.shrink), self.grow), self.dt_max)
+
+    def reason_to_reject(self, step):
+        self._error = step.time_error
+        return TIME_ERROR if step.time_error > self.tolerance else ""
+
+    def accept(self, h, step):
+        # sized from the step taken: a step cut short to land on a stop says less of h
+        return max(self._sized(step.h, step.time_error), h if step.h < h else 0.0)
+
+    def reject(self, h, reason):
+        return self._sized(h, self._error) if reason == TIME_ERROR else h * self.shrink
 
 
-def initial_acceleration(problem, q, v, t):
-    """a_0 from the equations of motion at t_0 (they are linear in the acceleration)."""
-    zero = np.zeros_like(q)
-    R, M = problem.evaluate(q, v, zero, t, coefficients=(0.0, 0.0, 1.0))
-    return factorize(M).solve(-R)
+@dataclass
+class Stats:
+    """What an integration did and cost.  ``work`` sums every Newton solve, rejected attempts
+    included, and the accelerations solved for at the start and after kinks;
+    ``observer_time`` is the time spent in the observer (output); ``wall_time`` is the whole
+    call, so what the other times leave of it is the loop's own overhead."""
+
+    steps: int = 0
+    rejections: dict = field(default_factory=dict)    # reason -> rejected attempts
+    work: Work = field(default_factory=Work)
+    observer_time: float = 0.0
+    wall_time: float = 0.0
+
+    @property
+    def rejected_steps(self):
+        return sum(self.rejections.values())
+
+    def summary(self):
+        """The stats as summary.json has them (times in s)."""
+        w = self.work
+        return {"steps": self.steps, "rejected_steps": self.rejected_steps,
+                "rejections": dict(self.rejections), "newton_iterations": w.iterations,
+                "evaluations": w.evaluations, "jacobians": w.jacobians,
+                "factorizations": w.factorizations, "solves": w.solves,
+                "assembly_time_s": w.assembly_time, "factorization_time_s": w.factorization_time,
+                "solve_time_s": w.solve_time, "observer_time_s": self.observer_time,
+                "wall_time_s": self.wall_time}
+
+
+@dataclass
+class Solution(Step):
+    """The last accepted step of an integration, with the run's ``stats``."""
+
+    stats: Stats = field(default_factory=Stats)
+
+    @classmethod
+    def of(cls, step, stats):
+        return cls(**{f.name: getattr(step, f.name) for f in fields(Step)}, stats=stats)
+
+
+def initial_acceleration(problem, q, v, t, work=None):
+    """a_0 from the equations of motion at t_0 (they are linear in the acceleration); the
+    costs are booked into ``work`` if given."""
+    work = Work() if work is None else work
+    R, M = work.evaluate(problem.evaluate, q, v, np.zeros_like(q), t,
+                         coefficients=(0.0, 0.0, 1.0))
+    return work.solve(work.factorize(M), -R)
 
 
 def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettings(),
-              observer=None, a0=None, stops=(), save_at=(), progress=None, progress_every=2.0):
-    """Integrate from t0 to t_end; calls ``observer(step)`` after each accepted step.
+              observer=None, a0=None, stops=(), save_at=(), progress=None, progress_every=2.0,
+              stats=None):
+    """Integrate from t0 to t_end; calls ``observer(step)`` after each accepted ``Step``.
 
-    ``stops`` are kinks of prescribed functions: the steps land on them and the scheme's
-    acceleration restarts there.  ``save_at`` are further times to land on (outputs at fixed
-    times), without a restart.  Raises a
-    ``SolverError`` whose ``last`` is the last accepted ``Step`` if the step size would have to
-    fall below ``control.dt_min``.  Returns the final ``Step``.
+    ``control`` is a ``StepSizeController`` (``StepControl``).  ``stops`` are kinks of
+    prescribed functions: the steps land on them and the scheme's acceleration restarts there.
+    ``save_at`` are further times to land on (outputs at fixed times), without a restart.
+    Returns a ``Solution``.  Raises a ``SolverError`` whose ``last`` is the ``Solution`` up to
+    the last accepted step if the step size would have to fall below ``control.dt_min``.
+    ``stats``: a new ``Stats`` to count into, for a caller that wants the counts even when an
+    observer raises (the run stopped from outside).
     """
     if not t_end > t0:
         raise ValueError(f"t_end must be after the start time {t0}, got {t_end}")
+    start = time.perf_counter()
+    stats = Stats() if stats is None else stats
     q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
     # the motion starts at t0: rates of prescribed functions are those just after it
-    a = (initial_acceleration(problem, q, v, float(np.nextafter(t0, np.inf))) if a0 is None
-         else np.array(a0, dtype=float))
-    t, h, streak, index = t0, control.dt, 0, 0
+    a = (initial_acceleration(problem, q, v, float(np.nextafter(t0, np.inf)), stats.work)
+         if a0 is None else np.array(a0, dtype=float))
+    t, h, index = t0, control.first_step(), 0
     factors = None                      # (step size, LU) kept for settings.reuse
     active = None                       # branches of the last step (piecewise-smooth problems)
     kinks = set(s for s in stops if t0 < s < t_end)
     stops = sorted(kinks | set(s for s in save_at if t0 < s < t_end)) + [t_end]
-    last = Step(t, q, v, a, 0.0, 0, 0)
-    wall, reported = time.perf_counter(), time.perf_counter()
+    last = Step(t, q, v, a, 0.0, 0)
+    reported = start
     while t < t_end - 1e-12 * max(1.0, abs(t_end)):
         next_stop = next(s for s in stops if s > t + 1e-12 * max(1.0, abs(t)))
         step = min(h, next_stop - t)
@@ -90,43 +232,62 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
             step = next_stop - t
         lu = factors[1] if factors is not None and factors[0] == step else None
         result = _step(problem, scheme, settings, q, v, a, t, step, lu, active)
+        stats.work += result.work
         factors = (step, result.lu) if result.converged and result.lu is not None else None
-        if result.converged and not result.settled:
+        landed = step == next_stop - t
+        if not result.converged:
+            reason = NEWTON_FAILED
+        elif not result.settled:
             # the branches of a piecewise-smooth law did not settle, so the state would break
             # the law; a shorter step changes less at once
-            result.converged = False
-        if not result.converged:
-            h = step * control.shrink
-            streak = 0
+            reason = UNSETTLED
+        else:
+            v_new, a_new = scheme.rates(result.x, q, v, a, step)
+            error = scheme.local_error(a_new, a, step)
+            candidate = Step(next_stop if landed else t + step, result.x, v_new, a_new, step,
+                             index + 1, result.work, result.updates, error,
+                             float(np.max(np.abs(error) / problem.dof_scale, initial=0.0)))
+            reason = control.reason_to_reject(candidate)
+        if reason:
+            stats.rejections[reason] = stats.rejections.get(reason, 0) + 1
+            h = control.reject(step, reason)
             if h < control.dt_min:
+                stats.wall_time = time.perf_counter() - start
                 raise SolverError(f"time step fell below dt_min = {control.dt_min:g} s at "
-                                  f"t = {t:.6g} s ({result.reason})", last=last)
+                                  f"t = {t:.6g} s ({result.reason or reason})",
+                                  last=Solution.of(last, stats))
             continue
-        q_new, active = result.x, result.active
-        v_new, a_new = scheme.rates(q_new, q, v, a, step)
-        landed = step == next_stop - t
-        t, q, v, a = (next_stop if landed else t + step), q_new, v_new, a_new
+        active = result.active
         if landed and next_stop in kinks:
             # a prescribed function has a kink here: restart the scheme's acceleration from
             # the equations of motion just after it (the next piece's rates), or the old
             # piece's rate would cost an O(dt) error
-            a = initial_acceleration(problem, q, v, float(np.nextafter(t, np.inf)))
-        index += 1
-        last = Step(t, q, v, a, step, result.iterations, index)
-        if observer is not None:
-            observer(last)
-        streak += 1
-        if streak >= control.patience:
-            h, streak = min(h * control.grow, control.dt_max), 0
+            candidate.a = initial_acceleration(problem, candidate.q, candidate.v,
+                                               float(np.nextafter(candidate.t, np.inf)),
+                                               stats.work)
+        last, index = candidate, candidate.index
+        t, q, v, a = last.t, last.q, last.v, last.a
+        stats.steps += 1
+        observed = time.perf_counter()
+        try:
+            if observer is not None:
+                observer(last)
+        finally:                        # an observer may stop the run by raising
+            now = time.perf_counter()
+            stats.observer_time += now - observed
+            stats.wall_time = now - start
+        h = control.accept(h, last)
         if progress is not None and time.perf_counter() - reported > progress_every:
             reported = time.perf_counter()
             progress(f"t = {t:.6g} s of {t_end:g} s, step {index}, dt = {step:.3g} s, "
-                     f"{result.iterations} Newton iterations, {reported - wall:.1f} s wall")
-    return last
+                     f"{last.iterations} Newton iterations, {reported - start:.1f} s wall")
+    stats.wall_time = time.perf_counter() - start
+    return Solution.of(last, stats)
 
 
 def _step(problem, scheme, settings, q, v, a, t, h, lu=None, active=None):
     coefficients = scheme.coefficients(h)
+    work = Work()
 
     def stage(q_new):
         v_new, a_new = scheme.rates(q_new, q, v, a, h)
@@ -144,6 +305,6 @@ def _step(problem, scheme, settings, q, v, a, t, h, lu=None, active=None):
     switching = hasattr(problem, "branches")
     try:
         return newton(evaluate, scheme.predict(q, v, a, h), settings, problem.dof_scale,
-                      problem.force_scale, lu, branches if switching else None, active)
+                      problem.force_scale, lu, branches if switching else None, active, work)
     except SolverError as err:            # a singular matrix at this step size: try smaller
-        return NewtonResult(q, False, 0, np.inf, str(err))
+        return NewtonResult(q, False, work.iterations, np.inf, str(err), work=work)

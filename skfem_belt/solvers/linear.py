@@ -6,6 +6,12 @@ coupled to many others (a free pulley's angle) form a border.  Factorising the b
 LAPACK (gbtrf) and the border by its Schur complement costs a fraction of a general sparse LU,
 whose ordering and symbolic analysis would be redone at every call.  Everything here is
 derived from the pattern alone; a pattern that is not narrow falls back to SuperLU.
+
+The matrix is equilibrated first, D J D y = D b with D = |diag J|^(-1/2), x = D y: the
+unknowns' units differ (positions, slopes, angles), and unscaled, gbtrf's partial pivoting
+swaps almost every row of a belt's Jacobian and its fill-in decays into subnormal numbers,
+which the floating-point unit handles some ten times slower (on 10,000 elements: 38,000
+row swaps and 32,000 subnormal factors, 2.5-4 times the time of a well-scaled band).
 """
 import numpy as np
 import scipy.sparse as sp
@@ -50,18 +56,22 @@ class BandedBordered:
         m = border.size
         border_index = np.full(n, -1)
         border_index[border] = np.arange(m)
-        # where each stored entry goes: the band (LAPACK storage), B, C or D
+        # where each stored entry goes: the band (LAPACK storage, column-major as gbtrf
+        # wants it, so that it factors in place), B, C or D
         self._band = np.flatnonzero(in_band)
         width = 2 * self.kl + self.ku + 1
-        self._band_flat = ((self.kl + self.ku + br[in_band] - bc[in_band]) * inner.size
-                           + bc[in_band])
+        self._band_flat = (self.kl + self.ku + br[in_band] - bc[in_band]) + bc[in_band] * width
         self._band_shape = (width, inner.size)
         right = (br >= 0) & (bc < 0)
         self._B = np.flatnonzero(right)
         self._B_flat = br[right] * m + border_index[indices[right]]
         below = (br < 0) & (bc >= 0)
         self._C = np.flatnonzero(below)
-        self._C_flat = border_index[rows[below]] * inner.size + bc[below]
+        # C's stored columns only: the border couples to a few band unknowns (a pulley to
+        # its contact points), and the band solutions it multiplies decay along the band
+        # into subnormal numbers, slow in a full-length product
+        self._C_columns, column = np.unique(bc[below], return_inverse=True)
+        self._C_flat = border_index[rows[below]] * self._C_columns.size + column
         corner = (br < 0) & (bc < 0)
         self._D = np.flatnonzero(corner)
         self._D_flat = border_index[rows[corner]] * m + border_index[indices[corner]]
@@ -74,22 +84,35 @@ class BandedBordered:
 class _Factors:
     def __init__(self, solver, data):
         self.s = s = solver
-        ab = np.zeros(s._band_shape)
-        ab.ravel()[s._band_flat] = data[s._band]
+        ab = np.zeros(s._band_shape, order="F")
+        ab.ravel(order="F")[s._band_flat] = data[s._band]
+        ni, diagonal = s._band_shape[1], s.kl + s.ku
+        self.inner_scale = _equilibrating(ab[diagonal])
+        ab *= self.inner_scale                             # columns, then rows by diagonals
+        for row in range(s.kl, ab.shape[0]):
+            offset = row - diagonal                        # ab[row, j] is J[j + offset, j]
+            first, last = max(0, -offset), min(ni, ni - offset)
+            ab[row, first:last] *= self.inner_scale[first + offset:last + offset]
         self.lu, self.piv, info = dgbtrf(ab, s.kl, s.ku, overwrite_ab=True)
         if info != 0:
             raise SingularMatrix(f"band factorisation failed (info {info})")
         if s.m:
-            ni = s._band_shape[1]
             B = np.zeros((ni, s.m))
             B.ravel()[s._B_flat] = data[s._B]
-            C = np.zeros((s.m, ni))
+            C = np.zeros((s.m, s._C_columns.size))
             C.ravel()[s._C_flat] = data[s._C]
             D = np.zeros((s.m, s.m))
             D.ravel()[s._D_flat] = data[s._D]
+            self.border_scale = _equilibrating(np.diagonal(D))
+            B *= self.inner_scale[:, None] * self.border_scale
+            C *= self.border_scale[:, None] * self.inner_scale[s._C_columns]
+            D *= self.border_scale[:, None] * self.border_scale
             self.Z = self._band_solve(B)
+            # the border's influence decays along the band into subnormal numbers: as zeros
+            # they cost nothing in every solve's Z @ x_border
+            self.Z[np.abs(self.Z) < np.finfo(float).tiny] = 0.0
             self.C = C
-            schur = D - C @ self.Z
+            schur = D - _product(C, self.Z[s._C_columns])
             try:
                 self.schur_inverse = np.linalg.inv(schur)       # a few unknowns at most
             except np.linalg.LinAlgError:
@@ -101,14 +124,28 @@ class _Factors:
 
     def solve(self, b):
         s = self.s
-        y = self._band_solve(b[s.inner_order])
+        y = self._band_solve(b[s.inner_order] * self.inner_scale)
         x = np.empty(s.n)
         if s.m:
-            xb = self.schur_inverse @ (b[s.border] - self.C @ y)
+            xb = self.schur_inverse @ (b[s.border] * self.border_scale
+                                       - _product(self.C, y[s._C_columns]))
             y = y - self.Z @ xb
-            x[s.border] = xb
-        x[s.inner_order] = y
+            x[s.border] = xb * self.border_scale
+        x[s.inner_order] = y * self.inner_scale
         return x
+
+
+def _product(C, x):
+    """C @ x for a few rows C, without BLAS: a multithreaded BLAS wakes its threads for a long
+    dot product, which on a loaded machine costs milliseconds (8 ms for 40,000 terms on two
+    shared cores, 1,000 times the arithmetic)."""
+    return np.einsum("ij,j...->i...", C, x)
+
+
+def _equilibrating(diagonal):
+    """|d|^(-1/2) (1 where d = 0): the scale that makes a diagonal +-1."""
+    size = np.abs(diagonal)
+    return 1.0 / np.sqrt(np.where(size > 0.0, size, 1.0))
 
 
 class SuperLU:

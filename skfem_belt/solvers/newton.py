@@ -17,8 +17,12 @@ Three refinements over the textbook iteration:
 - ``reuse``: a caller that solves many similar systems (time steps) passes the factorisation
   of the previous solve back in (``lu``); it is refreshed only when the iteration contracts
   slowly (ratio of successive updates above ``refresh_ratio``).
+
+Every solve books what it did into a ``Work`` (iterations, evaluations, factorisations,
+solves and the time in each), so that callers can sum costs without instrumenting the solver.
 """
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -64,14 +68,70 @@ class NewtonSettings:
 
 
 @dataclass
+class Work:
+    """What solves did and what it cost: counts, and wall times [s] in the caller's callbacks
+    (``assembly_time``: residuals, Jacobians and branches), in factorisations and in solves.
+
+    The solvers book into it as they go (``evaluate``, ``factorize``, ``solve``), so a solve
+    that stops with an exception has booked what it did; ``+=`` adds another's.
+    """
+
+    iterations: int = 0
+    evaluations: int = 0       # residual evaluations, with or without a Jacobian
+    jacobians: int = 0         # evaluations that returned a Jacobian
+    factorizations: int = 0
+    solves: int = 0
+    assembly_time: float = 0.0
+    factorization_time: float = 0.0
+    solve_time: float = 0.0
+
+    def __iadd__(self, other):
+        for f in fields(self):
+            setattr(self, f.name, getattr(self, f.name) + getattr(other, f.name))
+        return self
+
+    def evaluate(self, evaluate, *args, **kwargs):
+        """``evaluate(*args, **kwargs)`` -> (R, J or None), booked as assembly."""
+        start = time.perf_counter()
+        R, J = evaluate(*args, **kwargs)
+        self.assembly_time += time.perf_counter() - start
+        self.evaluations += 1
+        self.jacobians += J is not None
+        return R, J
+
+    def branches(self, branches, *args):
+        """``branches(*args)``, booked as assembly (it evaluates the problem's laws)."""
+        start = time.perf_counter()
+        found = branches(*args)
+        self.assembly_time += time.perf_counter() - start
+        return found
+
+    def factorize(self, J):
+        start = time.perf_counter()
+        try:
+            return factorize(J)
+        finally:
+            self.factorizations += 1
+            self.factorization_time += time.perf_counter() - start
+
+    def solve(self, lu, b):
+        start = time.perf_counter()
+        x = lu.solve(b)
+        self.solves += 1
+        self.solve_time += time.perf_counter() - start
+        return x
+
+
+@dataclass
 class NewtonResult:
     x: np.ndarray
     converged: bool
-    iterations: int
+    iterations: int            # of this solve (``work`` may be shared with other solves)
     residual: float            # max |R| at the start of the last iteration
     reason: str = ""
     lu: object = None          # the factorisation last used (for ``reuse``)
-    jacobians: int = 0
+    work: Work = field(default_factory=Work)
+    updates: list = field(default_factory=list)   # max |dx_i| / scale_i of each iteration
     passes: int = 1            # active-set passes (with ``branches``); max_passes + 1 if the
     active: object = None      # semi-smooth iteration had to finish; the branches at the end
     settled: bool = True       # False: converged on frozen branches that the law would change
@@ -103,7 +163,7 @@ def factorize(J):
 
 
 def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0, lu=None,
-           branches=None, active=None):
+           branches=None, active=None, work=None):
     """Solve R(x) = 0 from x0; ``evaluate(x, jacobian)`` returns (R, J or None).
 
     ``scale`` (scalar or per-unknown) sets the size of an acceptable update.  ``lu`` is a
@@ -113,40 +173,44 @@ def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0, 
     converged and why not; raises only for a singular system.  ``branches(x, previous)``
     gets the branches a pass was solved with, so that a switch can depend on where a point
     came from (a slipping point whose slip reverses sticks first).  ``active`` is a first
-    guess of the branches (default: those at x0).
+    guess of the branches (default: those at x0).  The costs are booked into ``work`` (a
+    new ``Work`` by default), which the result carries.
     """
+    work = Work() if work is None else work
     if branches is not None and active is None:
-        active = branches(np.asarray(x0, dtype=float), None)
+        active = work.branches(branches, np.asarray(x0, dtype=float), None)
     if active is None:
         return _newton(lambda x, jac: evaluate(x, jac, None) if branches else evaluate(x, jac),
-                       x0, settings, scale, force_scale, lu)
-    iterations, jacobians, x = 0, 0, x0
+                       x0, settings, scale, force_scale, lu, work)
+    iterations, updates, x = 0, [], x0
     result = None
     for k in range(1, settings.max_passes + 1):
         result = _newton(lambda y, jac: evaluate(y, jac, active), x, settings, scale,
-                         force_scale, lu)
+                         force_scale, lu, work)
         iterations += result.iterations
-        jacobians += result.jacobians
-        result.iterations, result.jacobians, result.passes = iterations, jacobians, k
+        updates += result.updates
+        result.iterations, result.updates, result.passes = iterations, updates, k
         result.active = active
         if not result.converged:
             return result
-        found = branches(result.x, active)
+        found = work.branches(branches, result.x, active)
         if np.allclose(found, active, rtol=0.0, atol=settings.branch_tol):
             return result
         active, x, lu = found, result.x, result.lu
-    final = semismooth(lambda y, jac: evaluate(y, jac, None), result.x, settings, scale)
+    final = semismooth(lambda y, jac: evaluate(y, jac, None), result.x, settings, scale,
+                       work=work)
     final.iterations += iterations
-    final.jacobians += jacobians
+    final.updates = updates + final.updates
     final.passes = settings.max_passes + 1
     if final.converged:
-        final.active = branches(final.x, None)
+        final.active = work.branches(branches, final.x, None)
         return final
     # the last pass solved its branches exactly; the points still switching sit at kinks of
     # a continuous law: keep it, and say how far it is from the law
-    result.iterations, result.jacobians = final.iterations, final.jacobians
+    result.iterations, result.updates = final.iterations, final.updates
     result.settled = False
-    result.law_residual = float(np.max(np.abs(evaluate(result.x, False, None)[0]), initial=0.0))
+    R = work.evaluate(evaluate, result.x, False, None)[0]
+    result.law_residual = float(np.max(np.abs(R), initial=0.0))
     result.reason = (f"branches unsettled after {settings.max_passes} passes (residual of the "
                      f"law {result.law_residual:.3g})")
     return result
@@ -161,68 +225,83 @@ def _converged(size, previous, tol):
     return size <= tol or (rate < 0.5 and size * rate / (1.0 - rate) <= tol)
 
 
-def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12):
+def _norm(R):
+    """|R|_2 without BLAS (see ``linear._product``: a threaded BLAS dot costs milliseconds
+    on a loaded machine)."""
+    return float(np.sqrt(np.einsum("i,i->", R, R)))
+
+
+def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12, work=None):
     """Newton on a piecewise-smooth residual with a backtracking line search on |R|_2;
     ``evaluate(x, jacobian)`` returns (R, J).  The finisher of ``newton``, and a solver of
-    its own from a start near the solution."""
+    its own from a start near the solution.  Costs are booked into ``work`` as in ``newton``."""
+    work, sizes = Work() if work is None else work, []
+
+    def result(x, converged, k, residual, reason="", lu=None):
+        return NewtonResult(x, converged, k, residual, reason, lu, work, sizes)
+
     x = np.array(x0, dtype=float)
-    R, J = evaluate(x, True)
-    norm = float(np.linalg.norm(R))
+    R, J = work.evaluate(evaluate, x, True)
+    norm = _norm(R)
     previous = None                    # size of the last update if it was a full step
     for k in range(1, settings.max_iterations + 1):
-        lu = factorize(J)
-        dx = lu.solve(-R)
+        work.iterations += 1
+        lu = work.factorize(J)
+        dx = work.solve(lu, -R)
         if not np.all(np.isfinite(dx)):
-            return NewtonResult(x, False, k, np.inf, "the Newton update is not finite")
+            return result(x, False, k, np.inf, "the Newton update is not finite")
         size = float(np.max(np.abs(dx) / scale, initial=0.0))
+        sizes.append(size)
         if _converged(size, previous, settings.tol):
-            return NewtonResult(x + dx, True, k, norm, lu=lu, jacobians=k)
+            return result(x + dx, True, k, norm, lu=lu)
         step = 1.0
         for _ in range(backtracks):
-            R_new, J_new = evaluate(x + step * dx, True)
-            new_norm = float(np.linalg.norm(R_new))
+            R_new, J_new = work.evaluate(evaluate, x + step * dx, True)
+            new_norm = _norm(R_new)
             if np.isfinite(new_norm) and new_norm <= (1.0 - 1e-4 * step) * norm:
                 break
             step *= 0.5
         else:
-            return NewtonResult(x, False, k, norm, "the line search found no decrease of the "
-                                "residual", jacobians=k)
+            return result(x, False, k, norm, "the line search found no decrease of the residual")
         previous = size if step == 1.0 else None     # a damped step says nothing of the rate
         x, R, J, norm = x + step * dx, R_new, J_new, new_norm
-    return NewtonResult(x, False, settings.max_iterations, norm,
-                        f"no convergence in {settings.max_iterations} semi-smooth Newton "
-                        "iterations", jacobians=settings.max_iterations)
+    return result(x, False, settings.max_iterations, norm,
+                  f"no convergence in {settings.max_iterations} semi-smooth Newton iterations")
 
 
-def _newton(evaluate, x0, settings, scale, force_scale, lu):
+def _newton(evaluate, x0, settings, scale, force_scale, lu, work):
+    sizes = []
+
+    def result(x, converged, k, residual, reason="", lu=None):
+        return NewtonResult(x, converged, k, residual, reason, lu, work, sizes)
+
     x = np.array(x0, dtype=float)
     if not settings.reuse:
         lu = None
-    R, J = evaluate(x, lu is None)
+    R, J = work.evaluate(evaluate, x, lu is None)
     r = float(np.max(np.abs(R), initial=0.0))
     if force_scale > 0.0 and r <= settings.residual_tol * force_scale:
-        return NewtonResult(x, True, 0, r, lu=lu)
-    jacobians, previous = 0, None
+        return result(x, True, 0, r, lu=lu)
+    updates, previous = 0, None        # Jacobian updates of this solve (``max_jacobians``)
     for k in range(1, settings.max_iterations + 1):
         if not np.all(np.isfinite(R)):
-            return NewtonResult(x, False, k - 1, np.inf, "the residual is not finite",
-                                jacobians=jacobians)
+            return result(x, False, k - 1, np.inf, "the residual is not finite")
+        work.iterations += 1
         if J is not None:
-            lu = factorize(J)
-            jacobians += 1
-        dx = lu.solve(-R)
+            lu = work.factorize(J)
+            updates += 1
+        dx = work.solve(lu, -R)
         if not np.all(np.isfinite(dx)):
-            return NewtonResult(x, False, k, np.inf, "the Newton update is not finite",
-                                jacobians=jacobians)
+            return result(x, False, k, np.inf, "the Newton update is not finite")
         x += dx
         size = float(np.max(np.abs(dx) / scale, initial=0.0))
+        sizes.append(size)
         if _converged(size, previous, settings.tol):
-            return NewtonResult(x, True, k, r, lu=lu, jacobians=jacobians)
+            return result(x, True, k, r, lu=lu)
         slow = previous is not None and size > settings.refresh_ratio * previous
-        refresh = jacobians < settings.max_jacobians and (not settings.reuse or slow)
+        refresh = updates < settings.max_jacobians and (not settings.reuse or slow)
         previous = size
-        R, J = evaluate(x, refresh)
+        R, J = work.evaluate(evaluate, x, refresh)
         r = float(np.max(np.abs(R), initial=0.0))
-    return NewtonResult(x, False, settings.max_iterations, r,
-                        f"no convergence in {settings.max_iterations} Newton iterations",
-                        jacobians=jacobians)
+    return result(x, False, settings.max_iterations, r,
+                  f"no convergence in {settings.max_iterations} Newton iterations")

@@ -10,6 +10,12 @@ Members: Newmark (am = af = 0; the trapezoidal rule beta = 1/4, gamma = 1/2 cons
 energy of linear systems), HHT-alpha (am = 0) and generalised-alpha, both second-order and
 with a spectral radius rho_inf in [0, 1] at infinite frequency: per step, the highest modes
 are multiplied by rho_inf.  The unknown of the step is q_{n+1}.
+
+The local error of a step in q (Zienkiewicz & Xie 1991): q_{n+1} differs from the Taylor
+series of the exact motion by (beta - 1/6) h^3 dq/dt^3 + O(h^4), and h (a_{n+1} - a_n)
+estimates h^2 dq/dt^3, so ``local_error`` = (beta - 1/6) h^2 (a_{n+1} - a_n): the difference
+of the corrector and the predictor q_n + h v_n + h^2 a_n / 2 times (beta - 1/6) / beta, at no
+cost beyond the step.
 """
 from dataclasses import dataclass
 
@@ -62,6 +68,10 @@ class Scheme:
         a_new = (q_new - q - h * v) / (self.beta * h * h) - (0.5 / self.beta - 1.0) * a
         v_new = v + h * ((1.0 - self.gamma) * a + self.gamma * a_new)
         return v_new, a_new
+
+    def local_error(self, a_new, a, h):
+        """Estimate of the local error of q_{n+1} (see the module's docstring)."""
+        return (self.beta - 1.0 / 6.0) * h * h * (a_new - a)
 
     def stage(self, q_new, v_new, a_new, q, v, a, t, h):
         """Where the residual is evaluated: (q, v, a, t) at the scheme's intermediate point."""

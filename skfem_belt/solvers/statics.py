@@ -45,7 +45,7 @@ def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_s
                  v0=None, speed=0.0, progress=None, on_step=None):
     """Equilibrium of ``model`` at load factor 1, reached in ``load_steps`` (adaptive) steps.
 
-    The model is evaluated steady (``model.stationary``) with prescribed speeds scaled by
+    The model is evaluated steady (``model.steady``) with prescribed speeds scaled by
     ``speed`` (0: statics); ``v0`` solves the stationary equations (eq 31) at that transport
     speed instead.  ``on_step(load, q)`` is called after each converged step (monitoring,
     stability checks).  Returns a ``LoadPath``.
@@ -58,14 +58,16 @@ def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_s
     scale = model.dof_scale
     force_scale = model.force_scale
     step = 1.0 / load_steps
+    conditions = model.conditions(v0=v0, speed=speed)
     load, previous = 0.0, None
     while load < 1.0 - 1e-12:
         target = load + step
         target = 1.0 if target > 1.0 - 1e-9 * step else target
         guess = q if previous is None else q + (q - previous[1]) * (target - load) / (load - previous[0])
         try:
-            equations, branches = model.stationary_solver(load=target, v0=v0, speed=speed)
-            result = newton(equations, guess, settings, scale, force_scale, branches=branches)
+            problem = model.steady(conditions.replace(load=target))
+            result = newton(problem.equations, guess, settings, scale, force_scale,
+                            branches=problem.branches)
         except SolverError as err:
             raise SolverError(f"static solve stopped at load factor {target:.6g}: {err}; "
                               f"last converged load factor {load:.6g}", last=path) from None

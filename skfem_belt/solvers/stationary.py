@@ -53,19 +53,21 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
     With ``stop_at_critical`` the lowest eigenvalue of the tangent's symmetric part is tracked
     (meaningful for conservative systems: a tensioned span, a free ring); a belt drive with
     friction is not conservative and is continued without it.  Pulley angular velocities
-    start each step from rolling without slip (``model.stationary_guess``).  The shape
+    start each step from rolling without slip (``SteadyProblem.guess``).  The shape
     starts from a secant predictor in v0; a belt drive's spin-up starts from the previous
     state (its configuration may slide along the belt, which a secant would extrapolate).
     """
+    conditions = model.conditions(load=load, torque=torque)
+
     def at(p):
-        return model.stationary_solver(load=load, torque=torque, **{parameter: p})
+        return model.steady(conditions.replace(**{parameter: p}))
 
     def solve(v0, guess):
-        equations, branches = at(v0)
-        guess = model.stationary_guess(guess, load=load, torque=torque, **{parameter: v0})
+        problem = at(v0)
         try:
-            return newton(equations, guess, settings, model.dof_scale, model.force_scale,
-                          branches=branches)
+            return newton(problem.equations, problem.guess(guess), settings, model.dof_scale,
+                          model.force_scale,
+                          branches=problem.branches)
         except SolverError as err:
             raise SolverError(f"stationary solve at {parameter} = {v0:.6g}: {err}",
                               last=path) from None
@@ -73,8 +75,8 @@ def continue_in_speed(model, q0, v0_start, v0_end, steps, settings=NewtonSetting
     def eigenvalue(v0, q):
         if not stop_at_critical:
             return np.nan
-        equations, branches = at(v0)
-        return lowest_eigenvalue(equations(q, True, branches(q))[1])
+        problem = at(v0)
+        return lowest_eigenvalue(problem.equations(q, True, problem.branches(q))[1])
 
     path = SpeedPath()
     first = solve(v0_start, q0)
@@ -136,7 +138,7 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0
     (v0, z, Newton iterations).
     """
     n = model.n
-    rows = model.pattern.reduced[gauge.dofs]
+    rows = model.pattern.reduced[gauge.position_dofs]
     if np.any(rows < 0):
         raise SolverError("the gauge node of the belt drive is fixed by a support")
     delta = 1e-7 * max(abs(v0), 1e-3)
@@ -144,30 +146,36 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0
     def split(w):
         return w[:n], w[n]
 
+    conditions = model.conditions(torque=torque)
+
+    def at(v):
+        return model.steady(conditions.replace(v0=v))
+
     def evaluate(w, jacobian, active=None):
         z, v = split(w)
-        R, J = model.stationary(z, v0=v, torque=torque, jacobian=jacobian, active=active)
-        q = model.expand(model.split_stationary(z)[0])
-        gap = gauge.direction @ (q[gauge.dofs] - gauge.anchor)
+        problem = at(v)
+        R, J = problem.equations(z, jacobian, active)
+        q = model.expand(problem.split(z)[0])
+        gap = gauge.direction @ (q[gauge.position_dofs] - gauge.anchor)
         R_aug = np.append(R, gap)
         if not jacobian:
             return R_aug, None
-        R_plus = model.stationary(z, v0=v + delta, torque=torque, jacobian=False,
-                                  active=active)[0]
+        R_plus = at(v + delta).equations(z, False, active)[0]
         column = sp.csr_matrix(((R_plus - R) / delta)[:, None])
         row = sp.csr_matrix((gauge.direction, (np.zeros(2, dtype=int), rows)), shape=(1, n))
         return R_aug, sp.bmat([[J, column], [row, None]], format="csr")
 
     def branches(w, previous=None):
         z, v = split(w)
-        return model.stationary_branches(z, v0=v, torque=torque, previous=previous)
+        return at(v).branches(z, previous=previous)
 
     scale = np.append(model.dof_scale, max(abs(v0), 1e-3))
     if start is not None:
         result = semismooth(evaluate, np.append(*start), settings, scale)
     else:
-        z0 = model.stationary_guess(z0, v0=v0, torque=torque)  # pulleys rolling with the belt
-        active = model.stationary_branches(z0, v0=v0, torque=torque, stick=stick)
+        start_problem = at(v0)
+        z0 = start_problem.guess(z0)                         # pulleys rolling with the belt
+        active = start_problem.branches(z0, stick=stick)
         result = newton(evaluate, np.append(z0, v0), settings, scale, model.force_scale,
                         branches=branches, active=active)
     if not result.converged:

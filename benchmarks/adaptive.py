@@ -1,0 +1,532 @@
+"""Adaptive meshes (``[mesh] adapt``) against uniform and graded ones: error against elements and
+wall time.
+
+What it measures
+----------------
+1. The stationary paper drive (``examples/paper_belt_drive_ale.toml`` as a stationary run:
+   driver 12 rad/s, driven pulley loaded by 3 N m, gravity), against a 630-element mesh
+   (0.00125 m on the wraps, 0.00625 m in the spans): max |N_h - N_ref| along the belt relative
+   to max |N_ref|, max |p_h - p_ref| [Pa] of the contact pressure, |omega_h - omega_ref| of the
+   driven pulley, all at 20000 reference arc lengths; the wall time of ``sb.run``.  Meshes:
+   uniform (``elements``), piecewise uniform (``contact_size``, ``span_size`` = 2.5, 5 or 10 x
+   contact_size, the paper's kind), graded (the same with ``grading`` 1.2, 1.5, 2) and adaptive
+   (``adapt`` tolerances from 0.05 down, from the paper's 40-element mesh).  Also the estimate
+   of each run (``skfem_belt.estimate``) and its effectivity (estimate / true error).
+2. The goal: the fewest elements of an adaptive mesh whose true error is at most 1 % of the
+   largest axial force, against the fewest of a uniform, piecewise-uniform or graded mesh that
+   does; met if at most half.
+3. The dynamic paper drive (1 s at dt = DYNAMIC_DT = 1 ms: at the scene's 2.5 ms the step's
+   error, 0.03 rad/s, hides the mesh's): max |omega_driven - omega_ref| over
+   time and the mean over 0.8-1 s, against the cached reference of ``belt_drive.py``
+   (158 elements, dt = 1e-4, ``reports/belt_drive_reference_transport_finer_dt0.0001.csv``),
+   for piecewise-uniform, graded and adaptive meshes (adapted on the stationary state at full
+   speed before the run starts).
+4. A statics case with an exact solution: the cantilever under a dead tip load (k = 2, clamped
+   in direction only, EA L^2 / EI = 1e7): max |N_h - N| / max |N| on uniform meshes, meshes
+   graded towards the clamp, and adaptive ones.
+
+5. The contact quadrature (``[contact] points_per_element``, 2 as in the paper, and 4): the
+   driven omega of the dynamic drive at dt = 2e-4 and of the stationary drive on meshes that
+   halve in size, the observed order from successive differences, and the cost.
+
+Run:  python benchmarks/adaptive.py [--out DIR] [--quick] [--skip-quadrature]
+Writes DIR/adaptive.md, DIR/adaptive.png and DIR/adaptive.json (DIR defaults to
+benchmarks/reports; ``--quick``: fewer meshes, 0.2 s simulated, to a temporary folder).
+"""
+import os
+
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import shutil  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import tomllib  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import matplotlib  # noqa: E402
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy.integrate import solve_ivp  # noqa: E402
+from scipy.optimize import brentq  # noqa: E402
+
+import skfem_belt as sb  # noqa: E402
+from machine import describe  # noqa: E402
+from skfem_belt.estimate import estimate  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+SCENE = ROOT / "examples" / "paper_belt_drive_ale.toml"
+SCENE_TEXT = SCENE.read_text()
+REFERENCE = {"contact_size": 0.00125, "span_size": 0.00625}
+DYNAMIC_REFERENCE = HERE / "reports" / "belt_drive_reference_transport_finer_dt0.0001.csv"
+LOAD_TORQUE = 3.0
+DYNAMIC_DT = 1e-3
+GOAL = 0.01
+_T0 = time.perf_counter()
+
+
+def log(message):
+    print(f"[{time.perf_counter() - _T0:7.1f} s] {message}", file=sys.stderr, flush=True)
+
+
+def drive(mesh=None, kind="stationary", t_end=None, contact=None, dt=None):
+    data = tomllib.loads(SCENE_TEXT)
+    if kind == "stationary":
+        for key in ("t_end", "dt", "scheme", "rho_inf", "output_every", "initial"):
+            data["analysis"].pop(key, None)
+        data["pulley"][1]["load_torque"] = LOAD_TORQUE
+    data["analysis"]["kind"] = kind
+    if t_end is not None:
+        data["analysis"]["t_end"] = t_end
+    if dt is not None:
+        data["analysis"]["dt"] = dt
+    if mesh is not None:
+        data["mesh"] = dict(mesh)
+    data["contact"].update(contact or {})
+    return sb.Scene.from_dict(data, source=SCENE)
+
+
+def timed_run(scene, workdir):
+    out = Path(tempfile.mkdtemp(dir=workdir))
+    try:
+        t0 = time.perf_counter()
+        try:
+            result, failure = sb.run(scene, out=out), None
+        except sb.AnalysisFailed as err:
+            result, failure = err.result, str(err)
+        wall = time.perf_counter() - t0
+        history = None
+        if (out / "history.csv").exists():
+            data = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
+            history = (data["t"], data["drivenomega"])
+        return result, failure, wall, history
+    finally:
+        shutil.rmtree(out, ignore_errors=True)
+
+
+def label(mesh):
+    if mesh is None:
+        return "paper 40"
+    if "adapt" in mesh:
+        return f"adapt tol {mesh['adapt']['tolerance']:g}"
+    if "elements" in mesh:
+        return f"uniform {mesh['elements']}"
+    grading = f", grading {mesh['grading']:g}" if "grading" in mesh else ""
+    return f"{mesh['contact_size']:g} / {mesh['span_size']:g}{grading}"
+
+
+def family(mesh):
+    if mesh is None:
+        return "piecewise"
+    if "adapt" in mesh:
+        return "adaptive"
+    if "elements" in mesh:
+        return "uniform"
+    return "graded" if "grading" in mesh else "piecewise"
+
+
+# ---- 1. stationary drive ---------------------------------------------------------------------
+
+def stationary_meshes(quick):
+    contacts = (0.02, 0.01, 0.005) if quick else (0.02, 0.014, 0.01, 0.007, 0.005, 0.0035,
+                                                     0.0025)
+    meshes = [None] + [{"elements": n} for n in ((80, 160) if quick else (40, 80, 160, 320))]
+    for c in contacts:
+        for ratio in ((5,) if quick else (2.5, 5, 10)):
+            meshes.append({"contact_size": c, "span_size": ratio * c})
+            for grading in ((1.5,) if quick else (1.2, 1.5, 2.0)):
+                meshes.append({"contact_size": c, "span_size": max(ratio * c, 0.05),
+                               "grading": grading})
+    tolerances = (0.05, 0.01) if quick else (0.05, 0.03, 0.02, 0.015, 0.01, 0.007, 0.005, 0.003)
+    adaptive = []
+    for tol in tolerances:
+        adaptive.append({"file": "paper_ale_40.vtu",
+                         "adapt": {"tolerance": tol, "max_elements": 400}})
+    unique = []
+    for m in meshes + adaptive:
+        if m not in unique:
+            unique.append(m)
+    return unique
+
+
+def stationary_study(workdir, quick):
+    ref, failure, _, _ = timed_run(drive(REFERENCE), workdir)
+    assert failure is None, failure
+    x = np.linspace(0.0, ref.model.mesh.length, 20001)[:-1]
+    N_ref = ref.model.fields(ref.q, x)["axial_force"]
+    p_ref = ref.model.term_fields(ref.q, x)["contact_pressure"]
+    omega_ref = ref.summary["pulleys"]["driven"]["omega"]
+    scale = float(np.max(np.abs(N_ref)))
+    rows = []
+    for mesh in stationary_meshes(quick):
+        result, failure, wall, _ = timed_run(drive(mesh), workdir)
+        row = dict(label=label(mesh), family=family(mesh), mesh=mesh, failure=failure,
+                   elements=result.model.mesh.n_elements, wall=wall)
+        if failure is None:
+            N = result.model.fields(result.q, x)["axial_force"]
+            est = estimate(result.model, result.q)
+            row.update(
+                N_error=float(np.max(np.abs(N - N_ref)) / scale),
+                p_error=float(np.max(np.abs(result.model.term_fields(result.q, x)
+                                            ["contact_pressure"] - p_ref))),
+                omega_error=abs(result.summary["pulleys"]["driven"]["omega"] - omega_ref),
+                estimate=est.largest / scale,
+                levels=[(lv["elements"], lv["estimate"])
+                        for lv in result.summary.get("adapt", {}).get("levels", [])],
+                warning=result.summary.get("adapt", {}).get("warning"))
+            row["effectivity"] = row["estimate"] / row["N_error"]
+        rows.append(row)
+        log(f"  stationary {row['label']}: {row['elements']} elements, {wall:.2f} s, "
+            + (f"N error {row['N_error']:.4f}, estimate {row['estimate']:.4f}"
+               if failure is None else f"FAILED: {failure[:80]}"))
+    return dict(reference_elements=ref.model.mesh.n_elements, N_max=scale,
+                p_max=float(p_ref.max()), omega_ref=omega_ref, rows=rows)
+
+
+def goal(rows):
+    """The fewest elements reaching GOAL per family (true error)."""
+    best = {}
+    for r in rows:
+        if r["failure"] is None and r["N_error"] <= GOAL:
+            if r["family"] not in best or r["elements"] < best[r["family"]]["elements"]:
+                best[r["family"]] = r
+    fixed = [best[f] for f in ("uniform", "piecewise", "graded") if f in best]
+    best_fixed = min(fixed, key=lambda r: r["elements"]) if fixed else None
+    adaptive = best.get("adaptive")
+    met = bool(adaptive and best_fixed and adaptive["elements"] <= 0.5 * best_fixed["elements"])
+    return dict(best=best, best_fixed=best_fixed, adaptive=adaptive, met=met)
+
+
+# ---- 3. dynamic drive --------------------------------------------------------------------------
+
+def dynamic_reference():
+    with open(DYNAMIC_REFERENCE) as f:
+        f.readline()
+        data = np.genfromtxt(f, delimiter=",", names=True)
+    return data["t"], data["drivenomega"]
+
+
+def dynamic_study(workdir, quick):
+    t_ref, w_ref = dynamic_reference()
+    t_end = 0.2 if quick else 1.0
+    meshes = [None, {"contact_size": 0.01, "span_size": 0.0525},
+              {"contact_size": 0.01, "span_size": 0.05, "grading": 1.5}]
+    if not quick:
+        meshes += [{"contact_size": 0.005, "span_size": 0.025},
+                   {"contact_size": 0.005, "span_size": 0.05, "grading": 1.5}]
+    meshes += [{"file": "paper_ale_40.vtu", "adapt": {"tolerance": tol, "max_elements": 400}}
+               for tol in ((0.02,) if quick else (0.05, 0.02, 0.01, 0.005))]
+    rows = []
+    for mesh in meshes:
+        result, failure, wall, history = timed_run(drive(mesh, "dynamic", t_end, dt=DYNAMIC_DT),
+                                                   workdir)
+        row = dict(label=label(mesh), family=family(mesh), mesh=mesh, failure=failure,
+                   elements=result.model.mesh.n_elements, wall=wall,
+                   steps=result.summary.get("steps"))
+        if history is not None and failure is None:
+            t, w = history
+            e = w - np.interp(t, t_ref, w_ref)
+            late = (t >= 0.8 * t_end)
+            row.update(omega_max=float(np.max(np.abs(e))), omega_late=float(np.mean(e[late])))
+        rows.append(row)
+        log(f"  dynamic {row['label']}: {row['elements']} elements, {wall:.1f} s, "
+            + (f"omega error {row.get('omega_max', float('nan')):.4f} rad/s" if failure is None
+               else f"FAILED: {failure[:80]}"))
+    return dict(t_end=t_end, rows=rows)
+
+
+# ---- 4. statics: the cantilever under a tip load ------------------------------------------------
+
+K_TIP = 2.0
+
+
+def tip_load_N(s):
+    def rhs(t, y):
+        return [y[1], -K_TIP * np.cos(y[0])]
+
+    c = brentq(lambda c: solve_ivp(rhs, (0, 1), [0, c], rtol=1e-12, atol=1e-13).y[1, -1],
+               1e-6, K_TIP, xtol=1e-14)
+    return K_TIP * np.sin(solve_ivp(rhs, (0, 1), [0, c], rtol=1e-12, atol=1e-13,
+                                    dense_output=True).sol(s)[0])
+
+
+def cantilever_scene(mesh):
+    return sb.Scene.from_dict({
+        "belt": {"EA": 1e7, "EI": 1.0, "rhoA": 1.0},
+        "path": {"kind": "line", "start": [0.0, 0.0], "end": [1.0, 0.0]},
+        "mesh": mesh, "support": [{"at": "start", "fix": ["rx", "ry", "dry"]}],
+        "load": [{"at": "end", "force": [0.0, -K_TIP]}],
+        "analysis": {"kind": "static", "load_steps": 10}})
+
+
+def statics_study(workdir, quick):
+    sizes = (8, 32, 128) if quick else (8, 16, 32, 64, 128, 256)
+    meshes = [{"elements": n} for n in sizes]
+    for n in ((16, 64) if quick else (16, 32, 64, 128)):
+        # geometric grading towards the clamp, where the error sits: sizes grow by 1.1
+        h = 1.1 ** np.arange(n)
+        meshes.append({"nodes": list(np.concatenate(([0.0], np.cumsum(h) / h.sum())))})
+    meshes += [{"elements": 8, "adapt": {"tolerance": tol, "max_elements": 400}}
+               for tol in ((0.1,) if quick else (0.3, 0.1, 0.03, 0.01))]
+    rows = []
+    for mesh in meshes:
+        result, failure, wall, _ = timed_run(cantilever_scene(mesh), workdir)
+        x = result.model.mesh.sample(32)
+        exact = tip_load_N(x)
+        error = np.max(np.abs(result.model.fields(result.q, x)["axial_force"] - exact))
+        est = estimate(result.model, result.q)
+        name = ("geometric 1.1" if "nodes" in mesh else label(mesh))
+        rows.append(dict(label=name, family="graded" if "nodes" in mesh else family(mesh),
+                         elements=result.model.mesh.n_elements, wall=wall, failure=failure,
+                         N_error=float(error / np.max(np.abs(exact))),
+                         effectivity=float(est.largest / error),
+                         warning=result.summary.get("adapt", {}).get("warning")))
+        log(f"  statics {name}: {rows[-1]['elements']} elements, N error {rows[-1]['N_error']:.3g}")
+    return dict(rows=rows)
+
+
+# ---- report -----------------------------------------------------------------------------------
+
+COLOURS = {"uniform": "C7", "piecewise": "C0", "graded": "C2", "adaptive": "C3"}
+
+
+def _scatter(ax, rows, x, y, families=COLOURS, line=False):
+    for fam, colour in families.items():
+        rs = sorted((r for r in rows if r["family"] == fam and r.get(y) is not None),
+                    key=lambda r: r[x])
+        if rs:
+            ax.loglog([r[x] for r in rs], [max(r[y], 1e-12) for r in rs], "o-" if line else "o",
+                      color=colour, label=fam, mfc=colour if fam == "adaptive" else "none")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+
+
+def write_plot(path, stationary, dynamic, statics, quadrature):
+    fig, axes = plt.subplots(3, 3, figsize=(16, 13))
+    ok = [r for r in stationary["rows"] if r["failure"] is None]
+    for ax, key, what in ((axes[0, 0], "N_error", "max |N - N_ref| / max |N_ref|"),
+                          (axes[0, 1], "p_error", "max |p - p_ref| [Pa]"),
+                          (axes[0, 2], "omega_error", "|omega_driven - omega_ref| [rad/s]")):
+        _scatter(ax, ok, "elements", key)
+        ax.set(xlabel="elements", ylabel=what, title=f"stationary drive: {what}")
+    axes[0, 0].axhline(GOAL, color="k", ls=":", lw=1)
+    _scatter(axes[1, 0], ok, "wall", "N_error")
+    axes[1, 0].axhline(GOAL, color="k", ls=":", lw=1)
+    axes[1, 0].set(xlabel="wall time of sb.run [s] (adaptive: all levels)",
+                   ylabel="max |N - N_ref| / max |N_ref|",
+                   title="stationary drive: against wall time")
+    runs = [r for r in dynamic["rows"] if "omega_max" in r]
+    for ax, x, what in ((axes[1, 1], "elements", "elements"),
+                        (axes[1, 2], "wall", "wall time of sb.run [s]")):
+        _scatter(ax, runs, x, "omega_max")
+        ax.set(xlabel=what, ylabel="max |omega_driven - omega_ref| [rad/s]",
+               title=f"dynamic drive, {dynamic['t_end']:g} s at dt = {DYNAMIC_DT:g} s")
+    for ax, x, what in ((axes[2, 0], "elements", "elements"),
+                        (axes[2, 1], "wall", "wall time of sb.run [s]")):
+        _scatter(ax, statics["rows"], x, "N_error", line=True)
+        ax.set(xlabel=what, ylabel="max |N - N_exact| / max |N_exact|",
+               title="cantilever, dead tip load k = 2 (statics)")
+    ax = axes[2, 2]
+    if quadrature:
+        for points, rs in sorted(quadrature["runs"].items()):
+            rs = [r for r in rs if "omega_max" in r]
+            ax.loglog([r["elements"] for r in rs], [r["omega_max"] for r in rs], "o-",
+                      label=f"{points} points per element")
+        ax.legend(fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.set(xlabel="elements", ylabel="max |omega_driven - omega_ref| [rad/s]",
+               title="contact quadrature: dynamic drive")
+    else:
+        ax.axis("off")
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def fmt(v, spec=".3g"):
+    return "-" if v is None else format(v, spec)
+
+
+def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrature, elapsed):
+    out = ["# Adaptive meshes: error against elements and wall time", "",
+           f"Generated by `benchmarks/adaptive.py` in {elapsed:.0f} s on "
+           + ", ".join(f"{k} {v}" for k, v in info.items()) + ".", "",
+           f"![plots]({png.name})", ""]
+    fixed, adaptive = verdict["best_fixed"], verdict["adaptive"]
+    out += ["## Goal", ""]
+    if fixed and adaptive:
+        out.append(f"**{'MET' if verdict['met'] else 'NOT MET'}.** Fewest elements with the axial "
+                   f"force within 1 % of the largest (true error against "
+                   f"{stationary['reference_elements']} elements): adaptive "
+                   f"{adaptive['elements']} ({adaptive['label']}, "
+                   f"{100 * adaptive['N_error']:.2f} %), "
+                   f"best fixed mesh {fixed['elements']} ({fixed['family']} {fixed['label']}, "
+                   f"{100 * fixed['N_error']:.2f} %); the goal is at most half, "
+                   f"{0.5 * fixed['elements']:.0f}.")
+    else:
+        out.append("No comparison: a family never reached 1 %.")
+    out += ["", "Per family, the fewest elements within 1 %: " + ", ".join(
+        f"{f} {r['elements']} ({r['label']})" for f, r in verdict["best"].items()) + ".", ""]
+    out += ["## 1. Stationary paper drive (12 rad/s, 3 N m, gravity)", "",
+            f"Reference: {stationary['reference_elements']} elements, max N "
+            f"{stationary['N_max']:.2f} N, max p {stationary['p_max']:.0f} Pa, omega_driven "
+            f"{stationary['omega_ref']:.6f} rad/s.  Effectivity = estimate / true error of N.", "",
+            "| mesh | family | elements | wall [s] | N error | estimate | effectivity "
+            "| p error [Pa] "
+            "| omega error [rad/s] | adapt levels (elements, estimate) |",
+            "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for r in sorted(stationary["rows"], key=lambda r: (r["family"], r["elements"])):
+        if r["failure"]:
+            out.append(f"| {r['label']} | {r['family']} | {r['elements']} | {r['wall']:.2f} | "
+                       f"failed: {r['failure'][:90]} | | | | | |")
+            continue
+        levels = " -> ".join(f"{n} ({e:.3g})" for n, e in r["levels"])
+        if r.get("warning"):
+            levels += f"; warning: {r['warning']}"
+        out.append(f"| {r['label']} | {r['family']} | {r['elements']} | {r['wall']:.2f} | "
+                   f"{r['N_error']:.4f} | {r['estimate']:.4f} | {r['effectivity']:.2f} | "
+                   f"{r['p_error']:.0f} | {r['omega_error']:.2e} | {levels} |")
+    eff = [r["effectivity"] for r in stationary["rows"] if r["failure"] is None]
+    out += ["", f"Effectivity over all {len(eff)} solved meshes: {min(eff):.2f} - {max(eff):.2f} "
+            f"(median {np.median(eff):.2f}).", ""]
+    out += [f"## 2. Dynamic paper drive, {dynamic['t_end']:g} s at dt = {DYNAMIC_DT:g} s", "",
+            "Against the cached 158-element, dt = 1e-4 reference of `belt_drive.py` (itself "
+            "uncertain by about 0.004 rad/s); the step's own error is part of every number.", "",
+            "| mesh | family | elements | wall [s] | steps | max omega error [rad/s] | "
+            "late mean error [rad/s] |", "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in dynamic["rows"]:
+        out.append(f"| {r['label']} | {r['family']} | {r['elements']} | {r['wall']:.1f} | "
+                   f"{r['steps']} | {fmt(r.get('omega_max'), '.4f')} | "
+                   f"{fmt(r.get('omega_late'), '+.4f')} |"
+                   + (f" failed: {r['failure'][:80]}" if r["failure"] else ""))
+    out += ["", "## 3. Statics: cantilever under a dead tip load (k = 2, exact elastica)", "",
+            "| mesh | family | elements | wall [s] | N error / max N | effectivity | warning |",
+            "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in sorted(statics["rows"], key=lambda r: (r["family"], r["elements"])):
+        out.append(f"| {r['label']} | {r['family']} | {r['elements']} | {r['wall']:.2f} | "
+                   f"{r['N_error']:.3g} | {r['effectivity']:.2f} | {r.get('warning') or ''} |")
+    if quadrature:
+        out += ["", "## 4. Contact quadrature: points per element", ""] + quadrature["lines"]
+    path.write_text("\n".join(out) + "\n")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--out", type=Path, default=None)
+    parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--skip-quadrature", action="store_true",
+                        help="leave out section 4 (its dynamic runs take most of the time)")
+    args = parser.parse_args(argv)
+    if args.out is None:
+        args.out = (Path(tempfile.gettempdir()) / "adaptive_quick" if args.quick
+                    else HERE / "reports")
+    args.out.mkdir(parents=True, exist_ok=True)
+    info = describe(("skfem_belt",))
+    workdir = Path(tempfile.mkdtemp(prefix="adaptive_"))
+    try:
+        timed_run(drive(), workdir)                      # numba compilation before timing
+        log("stationary drive")
+        stationary = stationary_study(workdir, args.quick)
+        verdict = goal(stationary["rows"])
+        log("dynamic drive")
+        dynamic = dynamic_study(workdir, args.quick)
+        log("statics")
+        statics = statics_study(workdir, args.quick)
+        quadrature = (None if args.skip_quadrature
+                      else contact_quadrature_study(workdir, args.quick))
+    finally:
+        shutil.rmtree(workdir, ignore_errors=True)
+    png = args.out / "adaptive.png"
+    write_plot(png, stationary, dynamic, statics, quadrature)
+    write_report(args.out / "adaptive.md", png, info, stationary, verdict, dynamic, statics,
+                 quadrature, time.perf_counter() - _T0)
+    (args.out / "adaptive.json").write_text(json.dumps(
+        dict(stationary=stationary, goal=verdict, dynamic=dynamic, statics=statics,
+             quadrature=quadrature),
+        indent=1, default=lambda o: o.item() if hasattr(o, "item") else str(o)))
+    log(f"wrote {args.out / 'adaptive.md'}")
+
+
+QUADRATURE_POINTS = (2, 4)
+QUADRATURE_MESHES = ({"contact_size": 0.02, "span_size": 0.1},
+                     {"contact_size": 0.01, "span_size": 0.05},
+                     {"contact_size": 0.005, "span_size": 0.025})
+QUADRATURE_DT = 2e-4
+
+
+def contact_quadrature_study(workdir, quick):
+    """``[contact] points_per_element``: the driven omega of the dynamic drive (dt =
+    QUADRATURE_DT, small enough that the step's error is below the meshes') and of the
+    stationary drive on a family of meshes halving in size, per number of points; observed
+    orders from the differences of successive meshes (no reference needed)."""
+    meshes = QUADRATURE_MESHES[:2] if quick else QUADRATURE_MESHES
+    t_end = 0.2 if quick else 1.0
+    runs, steady = {}, {}
+    for points in QUADRATURE_POINTS:
+        runs[points], steady[points] = [], []
+        for mesh in meshes:
+            contact = {"points_per_element": points}
+            result, failure, wall, history = timed_run(
+                drive(mesh, "dynamic", t_end, contact=contact, dt=QUADRATURE_DT), workdir)
+            row = dict(label=label(mesh), elements=result.model.mesh.n_elements, wall=wall,
+                       failure=failure, iterations=result.summary.get("newton_iterations"),
+                       history=history)
+            runs[points].append(row)
+            s_result, s_failure, s_wall, _ = timed_run(drive(mesh, contact=contact), workdir)
+            steady[points].append(dict(elements=s_result.model.mesh.n_elements, wall=s_wall,
+                                       failure=s_failure, omega=s_result.summary.get(
+                                           "pulleys", {}).get("driven", {}).get("omega")))
+            log(f"  quadrature {points} points, {row['elements']} elements: dynamic {wall:.1f} s"
+                + (f" FAILED: {failure[:80]}" if failure else ""))
+    t_ref, w_ref = dynamic_reference()
+    lines = [f"The dynamic drive ({t_end:g} s at dt = {QUADRATURE_DT:g} s) and the stationary "
+             "drive "
+             "(3 N m) on meshes halving in size (0.02 / 0.1, 0.01 / 0.05, 0.005 / 0.025 m), "
+             "with 2 (the paper's, at s = 1/4, 3/4) and 4 contact points per element (midpoints "
+             "of equal parts, A_c = W L / points).  Differences are max over time of "
+             "|omega_h - omega_h/2| (dynamic) and |omega_h - omega_h/2| (stationary); the order "
+             "is log2 of the ratio of successive differences.", "",
+             "| points | elements | dynamic wall [s] | Newton iterations | max error vs cached "
+             "reference [rad/s] | dynamic difference to next mesh [rad/s] | stationary omega "
+             "[rad/s] | stationary difference [rad/s] | stationary wall [s] |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    orders = []
+    for points in QUADRATURE_POINTS:
+        rs, ss = runs[points], steady[points]
+        diffs, sdiffs = [], []
+        for a, b in zip(rs, rs[1:]):
+            if a["history"] is None or b["history"] is None or a["failure"] or b["failure"]:
+                diffs.append(None)
+                continue
+            t = a["history"][0]
+            diffs.append(float(np.max(np.abs(a["history"][1] - np.interp(t, *b["history"])))))
+        for a, b in zip(ss, ss[1:]):
+            sdiffs.append(abs(a["omega"] - b["omega"]) if a["omega"] and b["omega"] else None)
+        for k, (r, st) in enumerate(zip(rs, ss)):
+            if r["history"] is not None and not r["failure"]:
+                t, w = r["history"]
+                r["omega_max"] = float(np.max(np.abs(w - np.interp(t, t_ref, w_ref))))
+            lines.append(f"| {points} | {r['elements']} | {r['wall']:.1f} | {r['iterations']} | "
+                         f"{fmt(r.get('omega_max'), '.4f')} | "
+                         f"{fmt(diffs[k] if k < len(diffs) else None, '.2e')} | "
+                         f"{fmt(st['omega'], '.7f')} | "
+                         f"{fmt(sdiffs[k] if k < len(sdiffs) else None, '.2e')} | "
+                         f"{st['wall']:.2f} |")
+        for name, d in (("dynamic", diffs), ("stationary", sdiffs)):
+            if len(d) >= 2 and all(v for v in d):
+                orders.append(f"{points} points, {name}: {np.log2(d[0] / d[1]):.2f}")
+        for r in rs:
+            r.pop("history")
+    lines += ["", "Observed orders of the driven omega in the element size: "
+              + ("; ".join(orders) if orders else "none (runs failed)") + "."]
+    return dict(runs=runs, steady=steady, lines=lines)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,441 @@
+"""Compiled roll contact (numba): the law of eqs 40-49 and its consistent tangent, pair by pair.
+
+``roll_contact`` runs over (contact point, pulley) pairs and calls three pieces:
+
+- kinematics of the contact point against the pulley, ``surface_point``: p_c = r + y n on
+  the side facing the centre m (eq 40), d = p_c - m, the gap (eq 41) and v_c (eq 48);
+  ``surface_point_derivatives``: dp_c/dq and dv_c/dq (dv_c/dq_t is dp_c/dq);
+- the friction law, one function per reading of eq 49: ``vector_law`` (friction from the whole
+  relative velocity v_roll - v_c, as eq 49 is written) and ``tangential_law`` (from its part
+  along t_roll).  Each returns the contact force F = F_N + F_T (eqs 42-44, 49) on the branch
+  it is given and, if asked, fills its derivatives with respect to d, v_c and omega;
+- the scatter: ``add_force`` puts -dp_c/dq^T F into the belt's residual and d x F into a
+  free pulley's, ``add_tangent`` the chain rule of the derivatives into the K and C data.
+
+``contact_law.py`` is the same law in numpy, written to be read against the paper, and
+``tests/test_contact_law.py`` holds the two equal.  A point's shape table S = shapes[pt]
+(3, 4) holds N, N', N'' at it; local element DOFs are ordered (function k, component c) ->
+2 k + c.  Operators on the element DOFs are kept as three 2 x 2 blocks, one per shape-function
+derivative: dp_c/dq = sum_a S_a (x) A_a.  The helpers are inlined into the loop
+(``inline="always"``): as calls they slowed it down (``add_tangent`` alone by 8 %).
+"""
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+# branch of a (point, pulley) pair; the tangential law slips forwards or backwards along
+# t_roll, the vector law's slip is SLIP_FORWARD (along v_roll - v_c, or a held direction)
+OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD = 0, 1, 2, 3
+
+# per-pair output of ``roll_contact`` (zero for a pair out of contact but its gap):
+# in contact (1.0 / 0.0), branch by the law, F on the belt (x, y), F_T . t_roll, tangential
+# slip rate (v_roll - v_c) . t_roll, d x F, gap (eq 41), the slip speed the law compares with
+# its bound (|v_roll - v_c| or |slip rate|), friction power F_T . (v_roll - v_c), and the unit
+# direction of the slip velocity the law uses (x, y)
+COLUMNS = ("on", "branch", "force_x", "force_y", "friction", "slip_rate", "moment", "gap",
+           "slip_speed", "friction_power", "slip_x", "slip_y")
+(ON, BRANCH, FORCE_X, FORCE_Y, FRICTION, SLIP_RATE, MOMENT, GAP, SLIP_SPEED, FRICTION_POWER,
+ SLIP_X, SLIP_Y) = range(len(COLUMNS))
+
+# what roll_contact is given, grouped
+Points = namedtuple("Points", "shapes dofs element area half_thickness")
+"""Contact points: shape tables (points, 3, 4), element DOFs (points, 8), element, A_c, H/2."""
+Rolls = namedtuple("Rolls", "center center_velocity omega radius dof slot")
+"""Pulleys at this evaluation: m, m_t, omega, R, full DOF of the angle (-1: driven), and
+the index of a free pulley's coupled block (-1: driven)."""
+Law = namedtuple("Law", "c_c c_cT mu vector")
+"""Contact stiffness, creep factor, friction coefficient; ``vector``: eq 49 as written."""
+Target = namedtuple("Target", "assemble jacobian residual element_positions coupled_positions "
+                              "dataK cK dataC cC")
+"""Where forces go: residual (full), and with ``jacobian`` cK K into dataK, cC C into dataC
+at pattern positions per element (8, 8) or per coupled (free pulley, element) block (9, 9)."""
+
+SurfacePoint = namedtuple("SurfacePoint", "y d rho gap v_c tangent stretch slope_rate")
+"""Kinematics of a contact point against a pulley: offset y, d = p_c - m, |d|, gap, v_c,
+unit tangent t, |r'| and the material rate of the slope r'_t + v0 r''."""
+ContactForce = namedtuple("ContactForce", "F friction slip_rate slip_speed power branch "
+                                          "slip_direction")
+"""The force on the belt and what the output reports of it (see COLUMNS)."""
+Derivatives = namedtuple("Derivatives", "d v_c omega")
+"""Work arrays a friction law fills: dF/dd (2, 2), dF/dv_c (2, 2) and dF/domega (2,)."""
+
+
+@njit(cache=True, inline="always")
+def surface_point(points, pt, q, v, center, radius, v0, Dn):
+    """Kinematics of contact point pt against the pulley (centre, radius), a SurfacePoint.
+
+    Fills Dn = dn/dr' = R (I - t t^T) / |r'| (R the rotation by +90 degrees, n = R t, eq 4).
+    """
+    shapes, dofs, half_thickness = points.shapes, points.dofs, points.half_thickness
+    r0 = r1 = a0 = a1 = b0 = b1 = u0 = u1 = w0 = w1 = 0.0
+    for k in range(4):
+        i0, i1 = dofs[pt, 2 * k], dofs[pt, 2 * k + 1]
+        r0 += shapes[pt, 0, k] * q[i0]
+        r1 += shapes[pt, 0, k] * q[i1]
+        a0 += shapes[pt, 1, k] * q[i0]
+        a1 += shapes[pt, 1, k] * q[i1]
+        b0 += shapes[pt, 2, k] * q[i0]
+        b1 += shapes[pt, 2, k] * q[i1]
+        u0 += shapes[pt, 0, k] * v[i0]
+        u1 += shapes[pt, 0, k] * v[i1]
+        w0 += shapes[pt, 1, k] * v[i0]
+        w1 += shapes[pt, 1, k] * v[i1]
+    stretch = np.sqrt(a0 * a0 + a1 * a1)
+    t0, t1 = a0 / stretch, a1 / stretch
+    n0, n1 = -t1, t0
+    m0, m1 = center[0], center[1]
+    # the contact surface is the one facing the pulley: p_c = r + y n, y = +-H/2 (eq 40)
+    y = half_thickness if n0 * (m0 - r0) + n1 * (m1 - r1) >= 0.0 else -half_thickness
+    d0 = r0 + y * n0 - m0
+    d1 = r1 + y * n1 - m1
+    rho = np.sqrt(d0 * d0 + d1 * d1)
+    Dn[0, 0] = -(-t1 * t0) / stretch
+    Dn[0, 1] = -(1.0 - t1 * t1) / stretch
+    Dn[1, 0] = (1.0 - t0 * t0) / stretch
+    Dn[1, 1] = (-t0 * t1) / stretch
+    ar0 = w0 + v0 * b0
+    ar1 = w1 + v0 * b1
+    # v_c = p_c_t + v0 p_c' = r_t + v0 r' + y dn/dr' (r'_t + v0 r'')  (eq 48)
+    vc0 = u0 + v0 * a0 + y * (Dn[0, 0] * ar0 + Dn[0, 1] * ar1)
+    vc1 = u1 + v0 * a1 + y * (Dn[1, 0] * ar0 + Dn[1, 1] * ar1)
+    return SurfacePoint(y, (d0, d1), rho, rho - radius, (vc0, vc1), (t0, t1), stretch,
+                        (ar0, ar1))
+
+
+@njit(cache=True, inline="always")
+def _G(t0, t1, stretch, z0, z1, out):
+    """G(r', z) = [(t.z) Q + t (Qz)^T + (Qz) t^T] / |r'|^2 with Q = I - t t^T, into ``out``:
+    minus the derivative of Q z / |r'| with respect to r', so d(dn/dr' z)/dr' = -R G."""
+    tz = t0 * z0 + t1 * z1
+    Qz0 = z0 - t0 * tz
+    Qz1 = z1 - t1 * tz
+    m = stretch * stretch
+    out[0, 0] = (tz * (1.0 - t0 * t0) + 2.0 * t0 * Qz0) / m
+    out[0, 1] = (tz * (-t0 * t1) + t0 * Qz1 + Qz0 * t1) / m
+    out[1, 0] = (tz * (-t1 * t0) + t1 * Qz0 + Qz1 * t0) / m
+    out[1, 1] = (tz * (1.0 - t1 * t1) + 2.0 * t1 * Qz1) / m
+
+
+@njit(cache=True, inline="always")
+def surface_point_derivatives(point, Dn, v0, A, Jv, G):
+    """dp_c/dq = sum_a S_a (x) A_a (a over N, N', N''): A = (I, y dn/dr', 0); and
+    dv_c/dq = N' (x) Jv + N'' (x) v0 y dn/dr'.  dv_c/dq_t = dp_c/dq, v_c being linear in the
+    velocities."""
+    y = point.y
+    A[:, :, :] = 0.0
+    A[0, 0, 0] = A[0, 1, 1] = 1.0
+    for r in range(2):
+        for c in range(2):
+            A[1, r, c] = y * Dn[r, c]
+    t0, t1 = point.tangent
+    _G(t0, t1, point.stretch, point.slope_rate[0], point.slope_rate[1], G)
+    # v_c = r_t + v0 r' + y dn/dr' (r'_t + v0 r''): through r', v0 I + y d(dn/dr' z)/dr'
+    Jv[0, 0] = v0 + y * G[1, 0]
+    Jv[0, 1] = y * G[1, 1]
+    Jv[1, 0] = -y * G[0, 0]
+    Jv[1, 1] = v0 - y * G[0, 1]
+
+
+@njit(cache=True, inline="always")
+def normal_force(point, k_n):
+    """|F_N| = -c_c A_c g (eqs 43-44; on a frozen branch extended past g = 0, where it turns
+    negative), k_n = c_c A_c, along n_roll = d / |d| (eq 42).  Returns |F_N|, n_roll."""
+    return k_n * (-point.gap), (point.d[0] / point.rho, point.d[1] / point.rho)
+
+
+@njit(cache=True, inline="always")
+def _normal_force_derivative(point, k_n, n_roll, Fd):
+    """Fd = dF_N/dd = -k_n [n_roll n_roll^T + (g / rho) (I - n_roll n_roll^T)]."""
+    nr0, nr1 = n_roll
+    pp00, pp01, pp11 = 1.0 - nr0 * nr0, -nr0 * nr1, 1.0 - nr1 * nr1
+    g_rho = -point.gap / point.rho
+    Fd[0, 0] = k_n * (-nr0 * nr0 + g_rho * pp00)
+    Fd[0, 1] = k_n * (-nr0 * nr1 + g_rho * pp01)
+    Fd[1, 0] = k_n * (-nr1 * nr0 + g_rho * pp01)
+    Fd[1, 1] = k_n * (-nr1 * nr1 + g_rho * pp11)
+
+
+@njit(cache=True, inline="always")
+def _slip_velocities(point, n_roll, m_t, R_omega):
+    """t_roll = n_roll^perp, m_t - v_c, the tangential slip rate (v_roll - v_c) . t_roll and
+    v_roll - v_c, with v_roll = m_t + R omega t_roll (eq 47; the centre may move)."""
+    tr0, tr1 = -n_roll[1], n_roll[0]
+    rel0 = m_t[0] - point.v_c[0]
+    rel1 = m_t[1] - point.v_c[1]
+    rate = rel0 * tr0 + rel1 * tr1 + R_omega
+    return (tr0, tr1), (rel0, rel1), rate, (rel0 + R_omega * tr0, rel1 + R_omega * tr1)
+
+
+@njit(cache=True, inline="always")
+def _roll_tangent_derivative(n_roll, rho):
+    """dt_roll/dd = R (I - n_roll n_roll^T) / rho, as (row 0, row 1)."""
+    nr0, nr1 = n_roll
+    pp00, pp01, pp11 = 1.0 - nr0 * nr0, -nr0 * nr1, 1.0 - nr1 * nr1
+    return (-pp01 / rho, -pp11 / rho), (pp00 / rho, pp01 / rho)
+
+
+@njit(cache=True, inline="always")
+def _unit(x, y, norm):
+    return (x / norm, y / norm) if norm > 0.0 else (0.0, 0.0)
+
+
+@njit(cache=True, inline="always")
+def vector_law(point, m_t, omega, R, area, law, frozen, held, derivatives, dF):
+    """F = F_N + F_T with F_T from the whole relative velocity dv = v_roll - v_c (eq 49 as
+    written): c_cT A_c dv (stick) or mu |F_N| dv / |dv| (slip).
+
+    ``frozen``: the branch (STICK, or a slip along the held unit vector ``held``: mu |F_N| dv /
+    |dv| is singular at dv = 0, which Newton's iterates may cross), or -1 for the law's own.
+    Returns the ContactForce; with ``derivatives`` fills dF (see Derivatives)."""
+    k_n = law.c_c * area
+    fN, n_roll = normal_force(point, k_n)
+    t_roll, _, rate, dv = _slip_velocities(point, n_roll, m_t, R * omega)
+    nr0, nr1 = n_roll
+    tr0, tr1 = t_roll
+    dv0, dv1 = dv
+    speed = np.sqrt(dv0 * dv0 + dv1 * dv1)
+    by_law = SLIP_FORWARD if law.c_cT * area * speed > law.mu * fN else STICK
+    slip = by_law == SLIP_FORWARD if frozen < 0 else frozen >= SLIP_FORWARD
+    held_slip = slip and frozen >= 0
+    if held_slip:
+        e0, e1 = held
+        FT0, FT1 = law.mu * fN * e0, law.mu * fN * e1
+        power = FT0 * dv0 + FT1 * dv1
+    else:
+        # F_T = s dv with s = c_cT A_c (stick) or mu |F_N| / |dv| (slip)
+        scale = law.mu * fN / max(speed, 1e-300) if slip else law.c_cT * area
+        FT0, FT1 = scale * dv0, scale * dv1
+        power = scale * speed * speed
+    force = ContactForce((fN * nr0 + FT0, fN * nr1 + FT1), FT0 * tr0 + FT1 * tr1, rate, speed,
+                         power, by_law, _unit(dv0, dv1, speed))
+    if not derivatives:
+        return force
+    Fd, Fv, Fw = dF.d, dF.v_c, dF.omega
+    _normal_force_derivative(point, k_n, n_roll, Fd)
+    if slip:                                  # mu |F_N| e varies with |F_N|: -mu k_n e n_roll^T
+        sn = law.mu * law.c_c * area
+        e0, e1 = (held[0], held[1]) if held_slip else (dv0 / speed, dv1 / speed)
+        Fd[0, 0] -= sn * e0 * nr0
+        Fd[0, 1] -= sn * e0 * nr1
+        Fd[1, 0] -= sn * e1 * nr0
+        Fd[1, 1] -= sn * e1 * nr1
+    if held_slip:                             # and nothing else with a held direction
+        Fv[:, :] = 0.0
+        Fw[0] = Fw[1] = 0.0
+        return force
+    # dF_T/d(dv) = E: c_cT A_c I (stick) or mu |F_N| (I - e e^T) / |dv| (slip);
+    # d(dv)/dd = R omega dt_roll/dd, d(dv)/dv_c = -I, d(dv)/domega = R t_roll
+    if slip:
+        h = law.mu * fN / speed
+        E00, E01, E11 = h * (1.0 - e0 * e0), -h * e0 * e1, h * (1.0 - e1 * e1)
+    else:
+        E00, E01, E11 = law.c_cT * area, 0.0, law.c_cT * area
+    (dt00, dt01), (dt10, dt11) = _roll_tangent_derivative(n_roll, point.rho)
+    Rw = R * omega
+    Fd[0, 0] += Rw * (E00 * dt00 + E01 * dt10)
+    Fd[0, 1] += Rw * (E00 * dt01 + E01 * dt11)
+    Fd[1, 0] += Rw * (E01 * dt00 + E11 * dt10)
+    Fd[1, 1] += Rw * (E01 * dt01 + E11 * dt11)
+    Fv[0, 0], Fv[0, 1], Fv[1, 0], Fv[1, 1] = -E00, -E01, -E01, -E11
+    Fw[0], Fw[1] = R * (E00 * tr0 + E01 * tr1), R * (E01 * tr0 + E11 * tr1)
+    return force
+
+
+@njit(cache=True, inline="always")
+def tangential_law(point, m_t, omega, R, area, law, frozen, held, derivatives, dF):
+    """F = F_N + f_T t_roll with f_T from the tangential slip rate s = (v_roll - v_c) . t_roll:
+    c_cT A_c s (stick) or +-mu |F_N| (slip forwards / backwards): eq 49 along t_roll.
+
+    ``frozen``: the branch (STICK, SLIP_FORWARD, SLIP_BACKWARD) or -1 for the law's own;
+    ``held`` is not used (the slip direction is +-t_roll).  Returns the ContactForce; with
+    ``derivatives`` fills dF (see Derivatives)."""
+    k_n = law.c_c * area
+    fN, n_roll = normal_force(point, k_n)
+    t_roll, rel, rate, _ = _slip_velocities(point, n_roll, m_t, R * omega)
+    nr0, nr1 = n_roll
+    tr0, tr1 = t_roll
+    speed = abs(rate)
+    if law.c_cT * area * speed > law.mu * fN:
+        by_law = SLIP_FORWARD if rate >= 0.0 else SLIP_BACKWARD
+    else:
+        by_law = STICK
+    branch = by_law if frozen < 0 else frozen
+    slip = branch >= SLIP_FORWARD
+    sign = -1.0 if branch == SLIP_BACKWARD else 1.0
+    creep = 0.0 if slip else law.c_cT * area
+    fT = law.mu * fN * sign if slip else creep * rate
+    force = ContactForce((fN * nr0 + fT * tr0, fN * nr1 + fT * tr1), fT, rate, speed,
+                         fT * rate, by_law, _unit(rate * tr0, rate * tr1, speed))
+    if not derivatives:
+        return force
+    Fd, Fv, Fw = dF.d, dF.v_c, dF.omega
+    _normal_force_derivative(point, k_n, n_roll, Fd)
+    # df_T/dd: through t_roll in s (stick), through |F_N| (slip); F_T adds f_T dt_roll/dd
+    rel0, rel1 = rel
+    (dt00, dt01), (dt10, dt11) = _roll_tangent_derivative(n_roll, point.rho)
+    slip_n = law.mu * sign * law.c_c * area if slip else 0.0
+    dfd0 = creep * (dt00 * rel0 + dt10 * rel1) - slip_n * nr0
+    dfd1 = creep * (dt01 * rel0 + dt11 * rel1) - slip_n * nr1
+    Fd[0, 0] += tr0 * dfd0 + fT * dt00
+    Fd[0, 1] += tr0 * dfd1 + fT * dt01
+    Fd[1, 0] += tr1 * dfd0 + fT * dt10
+    Fd[1, 1] += tr1 * dfd1 + fT * dt11
+    Fv[0, 0], Fv[0, 1] = -creep * tr0 * tr0, -creep * tr0 * tr1
+    Fv[1, 0], Fv[1, 1] = -creep * tr1 * tr0, -creep * tr1 * tr1
+    Fw[0], Fw[1] = creep * R * tr0, creep * R * tr1
+    return force
+
+
+@njit(cache=True, inline="always")
+def add_force(points, pt, y, Dn, F, moment, pulley_dof, residual):
+    """The generalised force of F at p_c on the belt, -dp_c/dq^T F (sign: R = ... - f_ext),
+    and the moment d x F on a free pulley's angle (-F acts on the pulley at p_c)."""
+    shapes, dofs = points.shapes, points.dofs
+    F0, F1 = F
+    yDF0 = y * (Dn[0, 0] * F0 + Dn[1, 0] * F1)
+    yDF1 = y * (Dn[0, 1] * F0 + Dn[1, 1] * F1)
+    for k in range(4):
+        residual[dofs[pt, 2 * k]] -= shapes[pt, 0, k] * F0 + shapes[pt, 1, k] * yDF0
+        residual[dofs[pt, 2 * k + 1]] -= shapes[pt, 0, k] * F1 + shapes[pt, 1, k] * yDF1
+    if pulley_dof >= 0:
+        residual[pulley_dof] += moment
+
+
+@njit(cache=True, inline="always")
+def add_tangent(points, pt, point, Dn, v0, F, dF, slot, target, w):
+    """K = d(-dp_c/dq^T F)/dq and C = d(..)/dq_t of the pair, with the couplings of a free
+    pulley (``slot`` >= 0: row d(d x F)/d(q, q_t), column d/d omega), into the data vectors.
+
+    dF/dq = Fd dp_c/dq + Fv dv_c/dq, dF/dq_t = Fv dp_c/dq (chain rule through d = p_c - m
+    and v_c, Fd = dF/dd, Fv = dF/dv_c), as blocks X_a and Y_a; the offset point's second
+    derivative adds y N'^T G(r', F^perp) N'.  ``w``: work arrays, A and Jv filled by
+    ``surface_point_derivatives``."""
+    A, Jv, X, Y, Kb, Cb, K9, C9, G = w.A, w.Jv, w.X, w.Y, w.Kb, w.Cb, w.K9, w.C9, w.G
+    Fd, Fv = dF.d, dF.v_c
+    shapes, element = points.shapes, points.element[pt]
+    y = point.y
+    F0, F1 = F
+    for r in range(2):
+        for c in range(2):
+            X[0, r, c] = Fd[r, 0] * A[0, 0, c] + Fd[r, 1] * A[0, 1, c]
+            X[1, r, c] = (Fd[r, 0] * A[1, 0, c] + Fd[r, 1] * A[1, 1, c]
+                          + Fv[r, 0] * Jv[0, c] + Fv[r, 1] * Jv[1, c])
+            X[2, r, c] = v0 * y * (Fv[r, 0] * Dn[0, c] + Fv[r, 1] * Dn[1, c])
+            for b in range(2):
+                Y[b, r, c] = Fv[r, 0] * A[b, 0, c] + Fv[r, 1] * A[b, 1, c]
+            Y[2, r, c] = 0.0
+    for ia in range(3):
+        for ib in range(3):
+            for r in range(2):
+                for c in range(2):
+                    Kb[ia, ib, r, c] = -(A[ia, 0, r] * X[ib, 0, c] + A[ia, 1, r] * X[ib, 1, c])
+                    Cb[ia, ib, r, c] = -(A[ia, 0, r] * Y[ib, 0, c] + A[ia, 1, r] * Y[ib, 1, c])
+    t0, t1 = point.tangent
+    _G(t0, t1, point.stretch, -F1, F0, G)
+    for r in range(2):
+        for c in range(2):
+            Kb[1, 1, r, c] -= y * G[r, c]
+    for k in range(4):
+        for c in range(2):
+            for l in range(4):
+                for dd in range(2):
+                    sk = 0.0
+                    sc = 0.0
+                    for ia in range(3):
+                        for ib in range(3):
+                            prod = shapes[pt, ia, k] * shapes[pt, ib, l]
+                            sk += prod * Kb[ia, ib, c, dd]
+                            sc += prod * Cb[ia, ib, c, dd]
+                    K9[2 * k + c, 2 * l + dd] = sk
+                    C9[2 * k + c, 2 * l + dd] = sc
+    if slot < 0:
+        for i in range(8):
+            for j in range(8):
+                pos = target.element_positions[element, i, j]
+                target.dataK[pos] += target.cK * K9[i, j]
+                target.dataC[pos] += target.cC * C9[i, j]
+        return
+    # K9[:, 8] stays zero: the angle is cyclic, nothing depends on it but through omega
+    d0, d1 = point.d
+    Fw0, Fw1 = dF.omega[0], dF.omega[1]
+    mF0, mF1 = F1, -F0                         # d(d x F)/dd = -F^perp
+    Pd0, Pd1 = -d1, d0                         # d(d x F)/dF = d^perp
+    for k in range(4):
+        for c in range(2):
+            col = 2 * k + c
+            row_k = row_c = 0.0
+            for ia in range(3):
+                row_k += shapes[pt, ia, k] * (A[ia, 0, c] * mF0 + A[ia, 1, c] * mF1
+                                              + X[ia, 0, c] * Pd0 + X[ia, 1, c] * Pd1)
+                row_c += shapes[pt, ia, k] * (Y[ia, 0, c] * Pd0 + Y[ia, 1, c] * Pd1)
+            # -dp_c/dq^T dF/domega
+            C9[col, 8] = -(shapes[pt, 0, k] * (Fw0 if c == 0 else Fw1)
+                           + shapes[pt, 1, k] * y * (Dn[0, c] * Fw0 + Dn[1, c] * Fw1))
+            K9[8, col] = row_k
+            C9[8, col] = row_c
+    C9[8, 8] = Pd0 * Fw0 + Pd1 * Fw1
+    for i in range(9):
+        for j in range(9):
+            pos = target.coupled_positions[slot, element, i, j]
+            target.dataK[pos] += target.cK * K9[i, j]
+            target.dataC[pos] += target.cC * C9[i, j]
+
+
+Work = namedtuple("Work", "A Jv X Y Kb Cb K9 C9 G")
+
+
+def roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, target, out):
+    """Roll contact of eqs 40-49 for the pairs (point[i], pulley[i]); out[i] as COLUMNS.
+
+    frozen[i]: the branch to evaluate on (OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD), each
+    extended smoothly past its switch, or -1 for the law itself; held[i]: a frozen slip's
+    direction (vector law).  ``points``, ``rolls``, ``law``, ``target``: the named tuples
+    above; q, v: full DOF vectors.  With ``target.assemble`` the forces go into the residual
+    and, with ``target.jacobian``, the tangent into the data vectors."""
+    # as plain tuples: numba types a named tuple argument in Python, ~1 us each call
+    _roll_contact(point, pulley, frozen, held, tuple(points), tuple(rolls), tuple(law), v0, q, v,
+                  tuple(target), out)
+
+
+@njit(cache=True)
+def _roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, target, out):
+    points, rolls, law, target = Points(*points), Rolls(*rolls), Law(*law), Target(*target)
+    Dn = np.zeros((2, 2))
+    dF = Derivatives(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2))
+    w = Work(np.zeros((3, 2, 2)), np.zeros((2, 2)), np.zeros((3, 2, 2)), np.zeros((3, 2, 2)),
+             np.zeros((3, 3, 2, 2)), np.zeros((3, 3, 2, 2)), np.zeros((9, 9)), np.zeros((9, 9)),
+             np.zeros((2, 2)))
+    for i in range(point.size):
+        pt, pl = point[i], pulley[i]
+        for col in range(out.shape[1]):
+            out[i, col] = 0.0
+        center = (rolls.center[pl, 0], rolls.center[pl, 1])
+        kin = surface_point(points, pt, q, v, center, rolls.radius[pl], v0, Dn)
+        out[i, GAP] = kin.gap
+        if frozen[i] == OFF or (frozen[i] < 0 and kin.gap >= 0.0):
+            continue
+        m_t = (rolls.center_velocity[pl, 0], rolls.center_velocity[pl, 1])
+        omega, R, area = rolls.omega[pl], rolls.radius[pl], points.area[pt]
+        slip_held = (held[i, 0], held[i, 1])
+        if law.vector:
+            force = vector_law(kin, m_t, omega, R, area, law, frozen[i], slip_held,
+                               target.jacobian, dF)
+        else:
+            force = tangential_law(kin, m_t, omega, R, area, law, frozen[i], slip_held,
+                                   target.jacobian, dF)
+        F0, F1 = force.F
+        moment = kin.d[0] * F1 - kin.d[1] * F0
+        out[i, ON] = 1.0
+        out[i, BRANCH] = force.branch
+        out[i, FORCE_X], out[i, FORCE_Y] = F0, F1
+        out[i, FRICTION], out[i, SLIP_RATE] = force.friction, force.slip_rate
+        out[i, MOMENT] = moment
+        out[i, SLIP_SPEED], out[i, FRICTION_POWER] = force.slip_speed, force.power
+        out[i, SLIP_X], out[i, SLIP_Y] = force.slip_direction
+        if not target.assemble:
+            continue
+        add_force(points, pt, kin.y, Dn, force.F, moment, rolls.dof[pl], target.residual)
+        if target.jacobian:
+            surface_point_derivatives(kin, Dn, v0, w.A, w.Jv, w.G)
+            add_tangent(points, pt, kin, Dn, v0, force.F, dF, rolls.slot[pl], target, w)

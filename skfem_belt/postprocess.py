@@ -1,0 +1,76 @@
+"""What a state means: energies, fields along the belt, angular momentum and drift.
+
+Functions of a model and full DOF vectors, for writers and analyses; each term reports its own
+energies, fields and history columns (``terms.base.Term``), these add the belt's kinematics.
+"""
+import numpy as np
+
+from .kernels import material_velocity
+from .terms.elastic import Elastica
+
+
+def energies(model, q_full, v_full, t=None):
+    """{name: energy [J]} of every term that has one (kinetic, strain, gravity, contact, ...)."""
+    out = {}
+    for term in model.terms:
+        out.update(term.energies(model, q_full, v_full, t))
+    return out
+
+
+def angular_momentum(model, q_full, v_full, t=None):
+    """Angular momentum of the belt about the origin, int rhoA r x (r_t + v0 r') [kg m^2/s]."""
+    v0, _ = model.speed(t)
+    n = model.n_belt
+    r = model.tables.values(q_full[:n])
+    velocity = material_velocity(model.tables, v_full[:n], q_full[:n], v0)
+    return model.section.rhoA * model.tables.integrate(r[0] * velocity[1] - r[1] * velocity[0])
+
+
+def tangential_displacement(model, q_full):
+    """Mean displacement of the nodes along their reference tangents [m]: how far the
+    configuration has moved along the belt (the material's travel for the standard element,
+    the configuration's drift through the mesh for the transport element)."""
+    mesh = model.mesh
+    r = q_full[mesh.nodal_dofs[:2]] - model.reference[mesh.nodal_dofs[:2]]
+    t0 = model.reference[mesh.nodal_dofs[2:]]
+    t0 = t0 / np.hypot(t0[0], t0[1])
+    return float(np.mean(np.einsum("cn,cn->n", r, t0)))
+
+
+def term_fields(model, q_full, x, t=None, v_full=None, v0=None):
+    """Fields that terms define along the belt (contact_pressure [Pa] and slip_velocity [m/s]
+    with roll contact)."""
+    out = {}
+    for term in model.terms:
+        out.update(term.fields(model, q_full, x, t, v_full, v0))
+    return out
+
+
+def term_history(model, q_full, v_full, t):
+    """History columns of the terms (pulley angles and torques, powers, ...)."""
+    out = {}
+    for term in model.terms:
+        out.update(term.history(model, q_full, v_full, t))
+    return out
+
+
+def fields(model, q_full, x, v_full=None, t=None, v0=None):
+    """Centreline quantities at reference arc lengths x (arrays of len(x)).
+
+    rx, ry [m]; axial_force N = EA eps [N]; bending_moment M = EI (K - K0) [N m];
+    curvature K (material curvature, eq 36) [1/m]; strain eps (eq 35); velocity: the material
+    velocity r_t + v0 r' (eq 6), (2, len(x)) [m/s]; speed: its magnitude [m/s].
+    """
+    r, d1, d2 = model.mesh.evaluate(q_full[:model.n_belt], x)
+    eps = np.hypot(d1[0], d1[1]) - 1.0
+    K = (d1[0] * d2[1] - d1[1] * d2[0]) / (d1[0]**2 + d1[1]**2)
+    elastica = model.term_of(Elastica)
+    K0 = elastica.reference_curvature(x, t) if elastica is not None else 0.0
+    out = {"x": np.asarray(x, dtype=float), "rx": r[0], "ry": r[1], "drx": d1[0], "dry": d1[1],
+           "axial_force": model.section.EA * eps, "bending_moment": model.section.EI * (K - K0),
+           "curvature": K, "strain": eps}
+    v0, _ = model.speed(t, v0)
+    rt = model.mesh.evaluate(v_full[:model.n_belt], x, 0)[0] if v_full is not None else 0.0 * r
+    out["velocity"] = rt + v0 * d1
+    out["speed"] = np.hypot(*out["velocity"])
+    return out

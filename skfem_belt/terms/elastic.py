@@ -1,0 +1,95 @@
+"""Elastica forces of eq 39: dW_I/dq_i = int (EA eps deps/dq_i + EI (K - K0) dK/dq_i) dx.
+
+Assembled by the compiled kernel (``assembly = "fast"``) or by the scikit-fem forms
+``forms.elastic_force`` / ``forms.elastic_tangent`` (``assembly = "forms"``);
+``tests/test_kernels.py`` holds the two equal.
+"""
+import numpy as np
+
+from .. import forms
+from ..compiled import scatter_elements
+from ..kernels import ElasticKernel
+from .base import Term
+
+ASSEMBLIES = ("fast", "forms")
+
+
+def check_assembly(assembly):
+    if assembly not in ASSEMBLIES:
+        raise ValueError(f"assembly must be 'fast' or 'forms', got {assembly!r}")
+    return assembly
+
+
+class Elastica(Term):
+    """Axial and bending forces with reference curvature K0 [1/m] (a number or a callable of
+    the reference arc length x).  ``K0_release = (t0, t1)`` releases K0 linearly to zero
+    between these times [s] (a smooth start from a stress-free wrapped configuration); steady
+    evaluations use K0 = 0 then."""
+
+    name = "elastica"
+
+    def __init__(self, K0=0.0, K0_release=None, assembly="fast"):
+        super().__init__()
+        if not (callable(K0) or np.ndim(K0) == 0):
+            raise ValueError("K0 must be a number or a callable of the reference arc length x")
+        self.K0_function = K0
+        self.K0_release = None if K0_release is None else tuple(float(v) for v in K0_release)
+        if self.K0_release is not None and not self.K0_release[1] > self.K0_release[0] >= 0.0:
+            raise ValueError(f"K0_release needs 0 <= t0 < t1, got {K0_release}")
+        self.assembly = check_assembly(assembly)
+
+    def setup(self, model):
+        basis = model.mesh.basis
+        self.K0 = (np.asarray(self.K0_function(basis.global_coordinates()[0]), dtype=float)
+                   if callable(self.K0_function) else float(self.K0_function))
+        self.kernel = ElasticKernel(model.tables, model.section, self.K0)
+        self._no_elements = np.zeros((model.mesh.n_elements, 8, 8))
+
+    def curvature_factor(self, t):
+        """How much of the reference curvature K0 is in force at time t."""
+        if self.K0_release is None:
+            return 1.0
+        if t is None:
+            return 0.0
+        t0, t1 = self.K0_release
+        return float(np.clip((t1 - t) / (t1 - t0), 0.0, 1.0))
+
+    def reference_curvature(self, x, t=None):
+        """K0 at reference arc lengths x, as in force at time t [1/m]."""
+        K0 = self.K0_function(x) if callable(self.K0_function) else self.K0_function
+        return K0 * self.curvature_factor(t)
+
+    def _K0_at(self, t):
+        factor = self.curvature_factor(t)
+        return self.K0 if factor == 1.0 else factor * self.K0
+
+    def add(self, model, s, acc):
+        q = s.q[:model.n_belt]
+        fe, Ke = self.element_arrays(model, q, acc.jacobian, s.t)
+        data, c = acc.target("K")
+        jac = acc.jacobian and Ke is not None
+        scatter_elements(model.tables.element_dofs, np.ascontiguousarray(fe), acc.residual,
+                         model.element_positions,
+                         np.ascontiguousarray(Ke) if jac else self._no_elements,
+                         data if jac else self._no_elements[0, 0], c, jac)
+
+    def element_arrays(self, model, q, jacobian, t=None):
+        """Element forces (nel, 8) and tangents (nel, 8, 8) or None at belt DOFs q."""
+        K0 = self._K0_at(t)
+        if self.assembly == "fast":
+            return self.kernel.force_and_tangent(q, jacobian, K0)
+        basis = model.mesh.basis
+        w = dict(r=basis.interpolate(q), EA=model.section.EA, EI=model.section.EI, K0=K0)
+        fe = forms.elastic_force.elemental(basis, **w).tolocal()
+        Ke = (forms.elastic_tangent.elemental(basis, **w).tolocal().transpose(0, 2, 1)
+              if jacobian else None)
+        return fe, Ke
+
+    def energies(self, model, q_full, v_full, t):
+        return {"strain": self.kernel.energy(q_full[:model.n_belt], self._K0_at(t))}
+
+    def describe(self):
+        release = (f", K0 released over {self.K0_release[0]:g}-{self.K0_release[1]:g} s"
+                   if self.K0_release else "")
+        curved = "K0 from the path" if callable(self.K0_function) else f"K0 = {self.K0_function:g} 1/m"
+        return f"elastica (eq 39, {self.assembly} assembly): EA eps, EI (K - K0), {curved}{release}"

@@ -1,0 +1,245 @@
+"""Adaptive meshes: the error indicator's effectivity, the refinement and the transfer, and the
+``[mesh] adapt`` loop of static, stationary and dynamic runs.
+
+Effectivity = estimated max |N_h - N| / true max |N_h - N|, the true error against an exact
+solution (statics) or a 630-element mesh (the paper's drive).  Measured values are quoted at
+each assertion; the bounds are the issue's [1/3, 3] unless a comment says why not.
+"""
+import json
+import math
+import tomllib
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+import skfem_belt as sb
+from skfem_belt.adapt import adapted_nodes, transfer_belt
+from skfem_belt.beltpath import read_mesh
+from skfem_belt.estimate import estimate
+from skfem_belt.mesh import BeltMesh
+
+from test_verification_statics import EI, L, NodalLoad, cantilever, solve_static, \
+    tip_moment_solution
+
+DRIVE = Path(__file__).resolve().parent.parent / "examples" / "paper_belt_drive_ale.toml"
+REFERENCE_MESH = {"contact_size": 0.00125, "span_size": 0.00625}       # 630 elements
+LOAD_TORQUE = 3.0                                                     # N m on the driven pulley
+
+
+def drive_data(mesh=None, kind="stationary"):
+    """The paper's drive (transport element, 12 rad/s, gravity) loaded by 3 N m, steady."""
+    data = tomllib.loads(DRIVE.read_text())
+    if kind != "dynamic":
+        for key in ("t_end", "dt", "scheme", "rho_inf", "output_every", "initial"):
+            data["analysis"].pop(key, None)
+    data["analysis"]["kind"] = kind
+    data["pulley"][1]["load_torque"] = LOAD_TORQUE
+    if mesh is not None:
+        data["mesh"] = dict(mesh)
+    return data
+
+
+def run(data, tmp_path, name):
+    return sb.run(sb.Scene.from_dict(data, source=DRIVE), out=tmp_path / name)
+
+
+@lru_cache(maxsize=None)
+def drive_reference(tmp_root):
+    result = run(drive_data(REFERENCE_MESH), Path(tmp_root), "reference")
+    x = np.linspace(0.0, result.model.mesh.length, 20001)[:-1]
+    return x, result.model.fields(result.q, x)["axial_force"]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    return drive_reference(str(tmp_path_factory.mktemp("adapt_reference")))
+
+
+def true_error(result, reference):
+    x, N = reference
+    return float(np.max(np.abs(result.model.fields(result.q, x)["axial_force"] - N)))
+
+
+# ---- transfer ---------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("closed", [False, True])
+def test_hermite_insertion_is_exact(closed):
+    """Nodes inserted into cubic Hermite elements carry the old r, r' (and so r'') exactly."""
+    rng = np.random.default_rng(1)
+    old = (BeltMesh(np.sort(rng.uniform(0.0, 1.3, 9)) - 0.0, closed=True, length=1.4)
+           if closed else BeltMesh(np.concatenate(([0.0], np.sort(rng.uniform(0, 1, 7)), [1.0]))))
+    q = rng.normal(size=old.n_dofs)
+    inserted = old.element_start[:, None] + old.element_length[:, None] * [[0.0, 0.3, 0.75]]
+    nodes = np.sort(inserted.ravel())
+    new = (BeltMesh(nodes, closed=True, length=old.length) if closed
+           else BeltMesh(np.append(nodes, old.x[-1])))
+    q_new = transfer_belt(old, new, q)
+    x = old.sample(37)
+    for before, after in zip(old.evaluate(q, x), new.evaluate(q_new, x)):
+        np.testing.assert_allclose(after, before, rtol=0.0, atol=1e-11 * np.abs(before).max())
+
+
+def test_adapted_nodes_grade_keep_fixed_nodes_and_respect_max_elements():
+    mesh = BeltMesh.uniform(1.0, 10)
+    indicator = np.full(10, 1e-6)
+    indicator[6] = 10.0                                     # one bad element, others tiny
+    nodes, limited = adapted_nodes(mesh, indicator, 1.0, 400, fixed=[0, 4, 10])
+    h = np.diff(nodes)
+    ratio = h[1:] / h[:-1]
+    assert not limited and np.all(ratio <= 2.0 + 1e-9) and np.all(1.0 / ratio <= 2.0 + 1e-9)
+    assert np.isin([0.0, 0.4, 1.0], nodes).all()            # supports' and loads' nodes stay
+    assert h.min() == pytest.approx(0.1 / 4)    # 10 / (2^3)^2 < 1 < 10 / 2^3: two bisections
+    assert h.max() == pytest.approx(0.2)                    # coarse elements merged
+    nodes, limited = adapted_nodes(mesh, indicator, 1.0, 12, fixed=[0, 4, 10])
+    assert limited and nodes.size - 1 <= 12
+
+
+# ---- effectivity ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("n", [8, 16, 32])
+def test_effectivity_tip_moment(n):
+    """Cantilever bent into a circle by a tip moment: N = 0 exactly, N_h is the element's
+    spurious strain.  Measured effectivity 1.000 at 8, 16 and 32 elements."""
+    mesh, model, q = tip_moment_solution(math.pi / 2, n)
+    true = np.max(np.abs(model.fields(q, mesh.sample(32))["axial_force"]))
+    assert 1 / 3 <= estimate(model, q).largest / true <= 3.0
+
+
+def tip_load_axial_force(k, s):
+    """N(s) = P sin psi(s) of the inextensible elastica under a dead tip load (psi: downward
+    tangent angle, psi'' = -k cos psi, psi(0) = 0, psi'(L) = 0), by shooting."""
+    def rhs(t, y):
+        return [y[1], -k * np.cos(y[0])]
+
+    def slope_at_tip(c):
+        return solve_ivp(rhs, (0, L), [0.0, c], rtol=1e-12, atol=1e-13).y[1, -1]
+
+    c = brentq(slope_at_tip, 1e-6, k, xtol=1e-14)
+    psi = solve_ivp(rhs, (0, L), [0.0, c], rtol=1e-12, atol=1e-13, dense_output=True).sol(s)[0]
+    return k * EI / L**2 * np.sin(psi)
+
+
+@pytest.mark.parametrize("fix", [("rx", "ry", "dry"), ("rx", "ry", "drx", "dry")])
+@pytest.mark.parametrize("n", [8, 32, 64])
+def test_effectivity_tip_load(n, fix):
+    """Cantilever under a dead tip load (k = 2), clamped in direction only or fully (which
+    forces N_h = 0 at the clamp).  EA L^2 / EI = 1e7 locks the element: N_h is off smoothly by
+    up to several times the largest exact axial force, which the nodal forces of element
+    equilibrium still get right.  Measured effectivity 1.000 (direction clamp) and 0.984-0.993
+    (full clamp)."""
+    k = 2.0
+    mesh, model = cantilever(n, [NodalLoad(n, force=(0.0, -k * EI / L**2))], fix=fix)
+    q = model.expand(solve_static(model, load_steps=10).final)
+    x = mesh.sample(32)
+    true = np.max(np.abs(model.fields(q, x)["axial_force"] - tip_load_axial_force(k, x)))
+    assert 1 / 3 <= estimate(model, q).largest / true <= 3.0
+
+
+@pytest.mark.parametrize("mesh", [
+    None,                                                       # the paper's 40 elements
+    {"contact_size": 0.01, "span_size": 0.0525},                # 78
+    {"contact_size": 0.005, "span_size": 0.025},                # 158
+    {"contact_size": 0.01, "span_size": 0.05, "grading": 1.5},  # 85
+    {"contact_size": 0.02, "span_size": 0.04, "grading": 1.5},  # 51
+    {"contact_size": 0.007, "span_size": 0.07, "grading": 1.5},  # 115
+    {"contact_size": 0.0025, "span_size": 0.1},                 # 272: sizes jump 40x
+])
+def test_effectivity_belt_drive(mesh, reference, tmp_path):
+    """Stationary paper drive against 630 elements.  Measured: 1.05, 1.02, 1.04, 2.29, 0.91,
+    0.64, 1.00.  (Of the meshes in benchmarks/reports/adaptive.md one is outside [1/3, 3]:
+    0.005 / 0.05 m graded by 1.3, 164 elements, 3.1: its true error, 0.14 N, is below what
+    the linear split of the wraps' contact loads resolves; see skfem_belt/estimate.py.)"""
+    result = run(drive_data(mesh), tmp_path, "run")
+    effectivity = estimate(result.model, result.q).largest / true_error(result, reference)
+    assert 1 / 3 <= effectivity <= 3.0
+
+
+# ---- the loop -----------------------------------------------------------------------------------
+
+def test_stationary_drive_adapts_to_the_tolerance(reference, tmp_path):
+    """From the paper's 40 elements to below 1 %: levels in summary.json, meshes written with
+    their indicators, the true error below the tolerance too (measured: 40 -> 90 -> 92
+    elements, estimates 12.2 %, 1.85 %, 0.88 %; true error 0.92 %)."""
+    data = drive_data()
+    data["mesh"]["adapt"] = {"tolerance": 0.01, "max_elements": 400}
+    result = run(data, tmp_path, "adapt")
+    info = json.loads((tmp_path / "adapt" / "summary.json").read_text())["adapt"]
+    assert info["levels"][0]["elements"] == 40 and len(info["levels"]) >= 2
+    assert info["estimate"] <= 0.01 and "warning" not in info
+    assert info["elements"] == result.model.mesh.n_elements <= 400
+    last = tmp_path / "adapt" / info["levels"][-1]["mesh"]
+    written = read_mesh(last)
+    np.testing.assert_array_equal(written.x, result.model.mesh.x)
+    import meshio
+    cells = meshio.read(last).cell_data
+    assert {"region", "indicator", "pressure_indicator"} <= set(cells)
+    assert true_error(result, reference) <= 0.01 * np.max(np.abs(reference[1]))
+    # the transferred state keeps the drive's steady state: torque balance on the driven pulley
+    assert result.summary["pulleys"]["driven"]["torque"] == pytest.approx(LOAD_TORQUE, rel=1e-4)
+
+
+def test_max_elements_stops_with_a_warning(tmp_path, capsys):
+    data = drive_data()
+    data["mesh"]["adapt"] = {"tolerance": 0.001, "max_elements": 60}
+    result = run(data, tmp_path, "capped")
+    info = result.summary["adapt"]
+    assert "max_elements" in info["warning"] and info["elements"] <= 60
+    assert info["warning"] in result.summary["warnings"]
+    assert "warning: [mesh] adapt" in capsys.readouterr().err
+
+
+def test_static_drive_adapts(tmp_path):
+    data = drive_data(kind="static")
+    data["mesh"]["adapt"] = {"tolerance": 0.01, "max_elements": 400}
+    result = run(data, tmp_path, "static")
+    assert result.summary["adapt"]["estimate"] <= 0.01 and result.converged
+
+
+def test_dynamic_run_starts_on_the_adapted_mesh(tmp_path):
+    """A dynamic run adapts on the stationary state at full speed, then runs from its initial
+    state (here: rest) on that mesh."""
+    data = drive_data(kind="dynamic")
+    data["analysis"].update(t_end=0.01, dt=2.5e-3)
+    data["mesh"]["adapt"] = {"tolerance": 0.02, "max_elements": 400}
+    result = run(data, tmp_path, "dynamic")
+    info = result.summary["adapt"]
+    assert info["estimate"] <= 0.02 and result.model.mesh.n_elements == info["elements"] > 40
+    assert result.converged and result.summary["t"] == pytest.approx(0.01)
+
+
+def test_adapt_refused_for_modes():
+    data = drive_data()
+    data["analysis"]["kind"] = "modes"
+    data["mesh"]["adapt"] = {"tolerance": 0.01}
+    with pytest.raises(sb.SceneError, match="mesh.adapt"):
+        sb.Scene.from_dict(data, source=DRIVE)
+
+
+def test_stationary_transfer_carries_pulleys_and_transport_speed(tmp_path):
+    """The start on a bisected mesh holds the old shape exactly, the driven pulley's rate and
+    the transport speed; Newton from there converges in a few iterations."""
+    from skfem_belt.adapt import model_on_nodes
+    from skfem_belt.analyses.stationary import StationaryProblem, target_speed
+
+    scene = sb.Scene.from_dict(drive_data(), source=DRIVE)
+    model = sb.build_model(scene)
+    problem = StationaryProblem(scene, target_speed(model))
+    solution, failure = problem.solve(model, None)
+    assert failure is None
+    mesh = model.mesh
+    nodes = np.sort(np.concatenate((mesh.x, mesh.element_start + 0.5 * mesh.element_length)))
+    new = model_on_nodes(scene, nodes, like=model)
+    z, v0 = problem.start(model, new, solution)
+    assert v0 == solution[1]["v0"]
+    old_q = problem.state(model, solution)[0]
+    np.testing.assert_array_equal(new.split_stationary(z)[1][new.cyclic],
+                                  model.split_stationary(solution[0])[1][model.cyclic])
+    x = mesh.sample(16)
+    np.testing.assert_allclose(new.mesh.evaluate(new.expand(new.split_stationary(z)[0]), x)[0],
+                               mesh.evaluate(old_q, x)[0], rtol=0, atol=1e-12)
+    (z_new, info), failure = problem.solve(new, (z, v0))
+    assert failure is None and info["newton_iterations"] <= 8    # measured 3

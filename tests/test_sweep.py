@@ -1,0 +1,114 @@
+"""Studies: ``skfem-belt sweep`` in local processes and on a Dask cluster the test starts,
+and ``sb.sweep`` from Python.  Tiny cases: static 8-element cantilevers, 4-step belt drives."""
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import skfem_belt as sb
+from skfem_belt.study import StudyError, cases, parse_param
+
+ROOT = Path(__file__).resolve().parents[1]
+STATIC = ROOT / "examples" / "cantilever_tip_load.toml"
+DRIVE = ROOT / "examples" / "paper_belt_drive_ale.toml"
+SMALL = ["--set", "mesh.elements=8", "--set", "analysis.load_steps=2"]
+COMMAND = [str(Path(sys.executable).parent / "skfem-belt")]
+
+
+def cli(*args, timeout=300):
+    return subprocess.run(COMMAND + [str(a) for a in args], capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def read_table(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_parse_param_and_the_product():
+    assert parse_param("contact.mu=0.3,0.6") == ("contact.mu", [0.3, 0.6])
+    assert parse_param("pulley.driver.shift=[0, 0],[-0.001, 0]") == (
+        "pulley.driver.shift", [[0, 0], [-0.001, 0]])
+    assert parse_param("analysis.scheme=hht,newmark")[1] == ["hht", "newmark"]
+    with pytest.raises(StudyError, match="key=v1,v2"):
+        parse_param("contact.mu")
+    product = cases({"a.b": [1, 2], "c.d": ["x", "y", "z"]})
+    assert len(product) == 6 and product[1].values == {"a.b": 1, "c.d": "y"}
+    assert len({case.name for case in product}) == 6
+
+
+def test_local_sweep_2x2_through_the_command_line(tmp_path):
+    out = tmp_path / "study"
+    done = cli("sweep", STATIC, *SMALL, "--param", "load[0].force=[0.0, -1.0],[0.0, -2.0]",
+               "--param", "belt.EI=1.0,2.0", "--out", out, "--workers", 2)
+    assert done.returncode == 0, done.stderr
+    rows = read_table(out / "sweep.csv")
+    assert len(rows) == 4
+    for column in ("case", "load[0].force", "belt.EI", "status", "wall_time_s", "converged",
+                   "newton_iterations"):
+        assert column in rows[0]
+    assert all(r["status"] == "ok" for r in rows)
+    assert [r["belt.EI"] for r in rows] == ["1.0", "2.0", "1.0", "2.0"]
+    for row in rows:
+        assert (out / row["case"] / "summary.json").exists()
+
+
+def test_a_failed_case_has_its_reason_and_the_others_run(tmp_path):
+    """From Python: the table is a DataFrame; belt.EI = -1 fails the schema, the rest run."""
+    table = sb.sweep(STATIC, {"belt.EI": [1.0, -1.0, 2.0]}, tmp_path / "study",
+                     overrides=["mesh.elements=8", "analysis.load_steps=2"], workers=2)
+    pandas = pytest.importorskip("pandas")
+    assert isinstance(table, pandas.DataFrame)
+    status = dict(zip(table["belt.EI"], table["status"]))
+    assert status[1.0] == "ok" and status[2.0] == "ok"
+    assert "belt.EI" in status[-1.0] and "\n" not in status[-1.0]
+    assert len(read_table(tmp_path / "study" / "sweep.csv")) == 3
+
+
+def test_scheduler_without_dask_is_one_line(tmp_path):
+    script = ("import sys; sys.modules['distributed'] = None\n"
+              "from skfem_belt.cli import main\n"
+              f"sys.exit(main(['sweep', {str(STATIC)!r}, '--param', 'belt.EI=1.0', "
+              f"'--out', {str(tmp_path / 'study')!r}, '--scheduler', 'tcp://127.0.0.1:1']))")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 2
+    assert "pip install" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+CLUSTER = """
+import sys, time
+from distributed import LocalCluster
+cluster = LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                       dashboard_address=None)
+print(cluster.scheduler_address, flush=True)
+sys.stdin.read()                     # until the test closes stdin
+cluster.close()
+"""
+
+
+def test_sweep_on_a_local_dask_cluster(tmp_path):
+    """Two 4-step belt-drive cases on a Dask cluster: the table has each pulley's omega and
+    torque at the end."""
+    pytest.importorskip("distributed")
+    cluster = subprocess.Popen([sys.executable, "-c", CLUSTER], stdin=subprocess.PIPE,
+                               stdout=subprocess.PIPE, text=True)
+    try:
+        address = cluster.stdout.readline().strip()
+        assert address.startswith("tcp://")
+        out = tmp_path / "study"
+        done = cli("sweep", DRIVE, "--param", "pulley.driven.inertia=0.25,0.5",
+                   "--set", "analysis.t_end=0.01", "--set", "analysis.output_every=100",
+                   "--out", out, "--scheduler", address)
+        assert done.returncode == 0, done.stderr
+        rows = read_table(out / "sweep.csv")
+        assert [r["status"] for r in rows] == ["ok", "ok"]
+        for name in ("driver", "driven"):
+            for quantity in ("omega", "torque"):
+                assert f"{name}.{quantity}" in rows[0]
+        assert float(rows[0]["t"]) == pytest.approx(0.01)
+    finally:
+        cluster.stdin.close()
+        cluster.wait(timeout=60)

@@ -1,0 +1,122 @@
+"""The time loop's estimate of its local error, the step control on it, and the warning of
+oversized steps.
+
+* On a linear oscillator (closed form: every step can be started from the exact motion) the
+  estimate ``Step.error`` = (beta - 1/6) h^2 (a_{n+1} - a_n) is within a factor 3 of the true
+  local error, for the trapezoidal rule and generalised-alpha;
+* ``TimeErrorControl`` keeps every step's estimate under its tolerance and the true local
+  errors near it, with steps that grow where the motion allows;
+* the paper's belt drive (0.2 s) warns of steps of 5, 10, 20 and 50 ms (driven-omega errors of
+  0.06-0.53 rad/s over 1 s, issue 9), not of the scene's 2.5 ms; every summary has "warnings".
+"""
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+import skfem_belt as sb
+from skfem_belt.solvers.dynamics import TIME_ERROR, StepControl, TimeErrorControl, integrate
+from skfem_belt.solvers.schemes import Scheme
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+OMEGA = 2.0
+
+
+class Oscillator:
+    """x'' + OMEGA^2 x = 0."""
+
+    dof_scale, force_scale = 1.0, 1.0
+
+    def evaluate(self, q, v, a, t, coefficients=(1.0, 0.0, 0.0), jacobian=True, active=None):
+        R = a + OMEGA**2 * q
+        if not jacobian:
+            return R, None
+        cK, cC, cM = coefficients
+        return R, sp.diags(np.full(q.shape, cK * OMEGA**2 + cM)).tocsr()
+
+
+def exact(t):
+    """x = cos(OMEGA t): (x, x', x'')."""
+    return (np.array([np.cos(OMEGA * t)]), np.array([-OMEGA * np.sin(OMEGA * t)]),
+            np.array([-OMEGA**2 * np.cos(OMEGA * t)]))
+
+
+def one_step(scheme, t, h):
+    """The step from the exact state at t: (its error estimate, its true local error)."""
+    q, v, a = exact(t)
+    solution = integrate(Oscillator(), q, v, t, t + h, scheme, StepControl(h), a0=a)
+    return solution.error[0], solution.q[0] - exact(t + h)[0][0]
+
+
+@pytest.mark.parametrize("scheme", [Scheme.trapezoidal(), Scheme.generalized_alpha(0.8)],
+                         ids=["trapezoidal", "generalized_alpha"])
+def test_estimate_tracks_the_true_local_error_of_an_oscillator(scheme):
+    h = 0.02
+    # start phases away from the zeros of x''' = OMEGA^3 sin(OMEGA t), where the leading
+    # term of the error vanishes and the next one takes over
+    starts = np.linspace(0.0, 2 * np.pi / OMEGA, 24, endpoint=False)
+    starts = starts[np.abs(np.sin(OMEGA * starts)) > 0.5]
+    for t in starts:
+        estimate, true = one_step(scheme, t, h)
+        assert 1 / 3 <= abs(estimate / true) <= 3, (t, estimate, true)
+
+
+def test_time_error_control_meets_its_tolerance():
+    tolerance = 1e-6
+    control = TimeErrorControl(0.5, tolerance=tolerance)
+    q0, v0, a0 = exact(0.0)
+    steps = []
+    integrate(Oscillator(), q0, v0, 0.0, 3.0, Scheme.trapezoidal(), control,
+              observer=steps.append, a0=a0)
+    starts = [(0.0, q0, v0)] + [(s.t, s.q, s.v) for s in steps[:-1]]
+    for (t, q, v), step in zip(starts, steps):
+        assert step.time_error <= tolerance
+        # the true local error of the step: the exact motion from where it started
+        x = q[0] * np.cos(OMEGA * step.h) + v[0] / OMEGA * np.sin(OMEGA * step.h)
+        assert abs(step.q[0] - x) <= 3 * tolerance
+    h = np.array([s.h for s in steps[:-1]])        # the last one lands on t_end
+    assert h.max() > 1.5 * h.min()                 # longer steps where x''' is small
+
+
+def test_steps_are_sized_for_the_tolerance_within_shrink_and_grow():
+    control = TimeErrorControl(1.0, tolerance=1e-6)
+    assert control.dt_max == 100.0
+    too_large = SimpleNamespace(h=1.0, time_error=1.25e-6)
+    assert control.reason_to_reject(too_large) == TIME_ERROR
+    assert control.reject(1.0, TIME_ERROR) == pytest.approx(0.8 * 0.8 ** (1 / 3))
+    far_too_large = SimpleNamespace(h=1.0, time_error=1e-3)
+    control.reason_to_reject(far_too_large)
+    assert control.reject(1.0, TIME_ERROR) == 0.5                 # at most by ``shrink``
+    small = SimpleNamespace(h=1.0, time_error=1e-9)
+    assert control.reason_to_reject(small) == ""
+    assert control.accept(1.0, small) == 2.0                      # at most by ``grow``
+    with pytest.raises(ValueError):
+        TimeErrorControl(1.0, tolerance=0.0)
+
+
+def paper_drive(tmp_path, dt):
+    scene = sb.load_scene(EXAMPLES / "paper_belt_drive_ale.toml",
+                          [f"analysis.dt={dt}", "analysis.t_end=0.2", "analysis.output_every=1000"])
+    out = tmp_path / f"dt{dt}"
+    sb.run(scene, out=out)
+    return json.loads((out / "summary.json").read_text()), out
+
+
+def test_oversized_steps_on_the_paper_drive_warn(tmp_path):
+    summary, out = paper_drive(tmp_path, 2.5e-3)
+    assert summary["warnings"] == []
+    header = (out / "history.csv").read_text().splitlines()[0].split(",")
+    assert "time_error" in header
+    assert summary["time_error_max"] > 0.0
+    for dt in (5e-3, 10e-3, 20e-3, 50e-3):
+        summary, _ = paper_drive(tmp_path, dt)
+        assert any("time step too long" in w for w in summary["warnings"]), dt
+
+
+def test_every_analysis_has_a_warnings_list(tmp_path):
+    out = tmp_path / "static"
+    sb.run(sb.load_scene(EXAMPLES / "cantilever_tip_load.toml"), out=out)
+    assert json.loads((out / "summary.json").read_text())["warnings"] == []
