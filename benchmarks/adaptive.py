@@ -392,9 +392,19 @@ def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrat
         out.append(f"| {r['label']} | {r['family']} | {r['elements']} | {r['wall']:.2f} | "
                    f"{r['N_error']:.4f} | {r['estimate']:.4f} | {r['effectivity']:.2f} | "
                    f"{r['p_error']:.0f} | {r['omega_error']:.2e} | {levels} |")
-    eff = [r["effectivity"] for r in stationary["rows"] if r["failure"] is None]
-    out += ["", f"Effectivity over all {len(eff)} solved meshes: {min(eff):.2f} - {max(eff):.2f} "
-            f"(median {np.median(eff):.2f}).", ""]
+    solved = [r for r in stationary["rows"] if r["failure"] is None]
+    eff = np.array([r["effectivity"] for r in solved])
+    outside = [f"{r['label']} ({r['elements']} el.) {r['effectivity']:.2f}" for r in solved
+               if not 1 / 3 <= r["effectivity"] <= 3]
+    failed = [r for r in stationary["rows"] if r["failure"]]
+    out += ["", f"Effectivity over all {eff.size} solved meshes: {eff.min():.2f} - "
+            f"{eff.max():.2f} (median {np.median(eff):.2f}); outside [1/3, 3]: "
+            + (", ".join(outside) or "none") + ".  Estimates above the true error come from "
+            "the wraps' ends, where the contact loads change faster than the linear load "
+            "density that splits them between elements (skfem_belt/estimate.py)."
+            + (f"  {len(failed)} fixed meshes found no drift-free steady state (their Newton "
+               "solve from the static state failed: " + ", ".join(r["label"] for r in failed)
+               + ")." if failed else ""), ""]
     out += [f"## 2. Dynamic paper drive, {dynamic['t_end']:g} s at dt = {DYNAMIC_DT:g} s", "",
             "Against the cached 158-element, dt = 1e-4 reference of `belt_drive.py` (itself "
             "uncertain by about 0.004 rad/s); the step's own error is part of every number.", "",
@@ -405,12 +415,32 @@ def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrat
                    f"{r['steps']} | {fmt(r.get('omega_max'), '.4f')} | "
                    f"{fmt(r.get('omega_late'), '+.4f')} |"
                    + (f" failed: {r['failure'][:80]}" if r["failure"] else ""))
+    errors = [r["omega_max"] for r in dynamic["rows"] if "omega_max" in r and r["elements"] > 60]
+    if errors:
+        out += ["", f"Beyond 60 elements every mesh is within {min(errors):.4f} - "
+                f"{max(errors):.4f} rad/s of the reference: what is left is the step's error "
+                f"at dt = {DYNAMIC_DT:g} s and the reference's own uncertainty, not the mesh's; "
+                "the driven omega does not tell these meshes apart (section 4 resolves the "
+                "mesh error at a smaller step)."]
     out += ["", "## 3. Statics: cantilever under a dead tip load (k = 2, exact elastica)", "",
             "| mesh | family | elements | wall [s] | N error / max N | effectivity | warning |",
             "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in sorted(statics["rows"], key=lambda r: (r["family"], r["elements"])):
         out.append(f"| {r['label']} | {r['family']} | {r['elements']} | {r['wall']:.2f} | "
                    f"{r['N_error']:.3g} | {r['effectivity']:.2f} | {r.get('warning') or ''} |")
+    adaptive_rows = [r for r in statics["rows"] if r["family"] == "adaptive"]
+    uniform_rows = [r for r in statics["rows"] if r["family"] == "uniform"]
+    if adaptive_rows and uniform_rows:
+        best = min(adaptive_rows, key=lambda r: r["N_error"])
+        same = min(uniform_rows, key=lambda r: abs(r["N_error"] - best["N_error"]))
+        out += ["", f"The adapted meshes reach {best['N_error']:.3g} with {best['elements']} "
+                f"elements; the uniform mesh nearest in error, {same['N_error']:.3g}, has "
+                f"{same['elements']}.  With EA L^2 / EI = 1e7 the element locks: N_h is off "
+                "smoothly along the whole cantilever (not only at the clamp, which is why the "
+                "meshes graded towards it do not help), so refinement is needed everywhere and "
+                "adaptivity gains little; the estimate follows the error closely (effectivity "
+                f"{min(r['effectivity'] for r in statics['rows']):.2f} - "
+                f"{max(r['effectivity'] for r in statics['rows']):.2f})."]
     if quadrature:
         out += ["", "## 4. Contact quadrature: points per element", ""] + quadrature["lines"]
     path.write_text("\n".join(out) + "\n")

@@ -39,6 +39,7 @@ from skfem_belt.build import build_model  # noqa: E402
 from skfem_belt.contact import RollContact  # noqa: E402
 from skfem_belt.solvers.dynamics import integrate  # noqa: E402
 from skfem_belt.solvers.linear import solver_for  # noqa: E402
+from skfem_belt.solvers.newton import SolverError  # noqa: E402
 
 SCENE = HERE.parent / "examples" / "paper_belt_drive_ale.toml"
 STEPS = {40: 40, 1000: 8, 10000: 3}       # steps per run: a few seconds each
@@ -75,9 +76,13 @@ def one_run(elements):
     clock = ContactClock(model.term_of(RollContact))
     dt = analysis["dt"]
     start = time.perf_counter()
-    solution = integrate(model, model.initial(), np.zeros(model.n), 0.0, STEPS[elements] * dt,
-                         make_scheme(analysis), step_control(analysis),
-                         newton_settings(analysis), stops=model.breakpoints())
+    try:
+        solution, failure = integrate(
+            model, model.initial(), np.zeros(model.n), 0.0, STEPS[elements] * dt,
+            make_scheme(analysis), step_control(analysis), newton_settings(analysis),
+            stops=model.breakpoints()), ""
+    except SolverError as err:            # the iterations it did still cost what they cost
+        solution, failure = err.last, str(err)
     loop = time.perf_counter() - start
     w = solution.stats.work
     per = 1e3 / w.iterations                          # ms per iteration
@@ -87,7 +92,7 @@ def one_run(elements):
                 contact=clock.seconds * per, factorization=w.factorization_time * per,
                 solve=w.solve_time * per,
                 overhead=(loop - w.assembly_time - w.factorization_time - w.solve_time) * per,
-                factorizations=w.factorizations / w.iterations, omega=omega)
+                factorizations=w.factorizations / w.iterations, omega=omega, failure=failure)
 
 
 def band_floor(model, repeats=7):
@@ -119,7 +124,7 @@ def measure(sizes, repeats):
         rows.append(dict(elements=elements, n=runs[0]["model"].n, kl=kl, ku=ku,
                          steps=runs[0]["steps"], iterations=runs[0]["iterations"],
                          floor=floor, ratio=med["loop"] / floor, spread=spread,
-                         omega=runs[0]["omega"], **med))
+                         omega=runs[0]["omega"], failure=runs[0]["failure"], **med))
         r = rows[-1]
         print(f"{elements:6d} elements, {r['n']} unknowns (band {kl}+{ku}): "
               f"{r['loop']:.3f} ms per iteration = {r['ratio']:.1f} x the floor "
@@ -148,6 +153,13 @@ def write_report(path, rows, repeats, label):
             f"{r['assembly']:.3f} | {r['contact']:.3f} | {r['factorization']:.3f} | "
             f"{r['solve']:.3f} | {r['overhead']:.3f} | {r['factorizations']:.2f} | "
             f"{r['omega']:.6f} | {r['spread']:.1e} |")
+    failed = [r for r in rows if r["failure"]]
+    if failed:
+        lines.append("")
+    for r in failed:
+        lines.append(f"- {r['elements']} elements: the run stopped ({r['failure']}); its "
+                     "iterations are timed all the same (issue 9: the drive with 10^4 "
+                     "elements does not start).")
     Path(path).write_text("\n".join(lines) + "\n")
 
 

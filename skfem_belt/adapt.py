@@ -4,7 +4,7 @@ The loop
 --------
 From the scene's own mesh: solve, estimate (``estimate``: max |N_h - N| per element), and
 stop once the estimate is at most ``tolerance`` times the largest axial force.  Otherwise
-the elements are bisected (or pairs merged) to the sizes that the estimate asks for, the state
+the elements are split (or pairs merged) to the sizes that the estimate asks for, the state
 is transferred to the new mesh and solved again from there (not from the reference
 configuration), until the estimate is below the tolerance or the mesh would need more than
 ``max_elements`` (or ``MAX_LEVELS`` levels): then the last mesh is kept with a warning (the
@@ -15,15 +15,19 @@ Sizes
 The axial force error of an element shrinks like h^ORDER: r' of the cubic Hermite element
 converges like h^3, and so does N = EA (|r'| - 1) once the mesh resolves the bending boundary
 layers (measured on the paper's drive, meshes 40-78-158-316: orders 1.4, 2.3, 2.8).  An element
-with indicator eta is bisected k times, 2^(ORDER k) >= eta / (SAFETY target);
-neighbouring elements whose indicators are so small that merged they would still be below
-COARSEN times the target are merged.  Neighbours then differ in length by at most GRADING
-(the recovery behind the estimate is reliable there, see ``estimate``).  Nodes that supports
-and loads sit on, and the scene's first node, are never removed.
+with indicator eta is split into k equal parts, k^ORDER >= eta / (SAFETY target) (any k, not
+only powers of 2: on the paper's drive 3 % fewer elements than bisection for the same error);
+two neighbours whose indicators, scaled to their merged length, stay below COARSEN times the
+target are merged.  Then elements longer than GRADING times a neighbour are split.  Nodes that
+supports and loads sit on, and the scene's first node, are never removed.  What this costs
+against an ideal mesh: on the paper's drive at 1 %, 88-91 elements where the sizes h^3 ~
+1 / error of a fine mesh's true errors ask for about 65 (the error of one element also
+depends on its neighbours: a level gets to about 2x the target, not to it, and the next level
+adds elements rather than moving them).
 
 Transfer
 --------
-Bisecting a cubic Hermite element inserts nodes whose position and slope are those of the old
+Splitting a cubic Hermite element inserts nodes whose position and slope are those of the old
 element: the new mesh holds the old configuration exactly.  A merged pair keeps the position
 and slope of its outer nodes (the one place where the transfer is an interpolation).  The DOFs
 of the terms (pulley angles or their rates) and the transport speed carry over unchanged.
@@ -40,7 +44,7 @@ ORDER = 3.0             # convergence order of an element's indicator in its siz
 SAFETY = 1.0            # refine to the target itself (0.5: one level less, 40 % more elements)
 COARSEN = 0.25          # merge pairs whose merged indicator is predicted below this x target
 GRADING = 2.0           # largest length ratio of neighbouring elements
-MAX_SPLITS = 3          # bisections of one element per level (8 pieces)
+MAX_PARTS = 8           # parts one element is split into per level
 MAX_LEVELS = 8
 
 
@@ -79,37 +83,39 @@ class Adapted:
 # ---- meshes -----------------------------------------------------------------------------------
 
 def adapted_lengths(lengths, indicator, target, closed, fixed=()):
-    """Element lengths of the adapted mesh, in order from the first node.  Only neighbours of
-    equal length merge (the halves of an earlier bisection, or a uniform stretch), so that the
-    adapted meshes stay nested where they can.  ``fixed``: indices of nodes (node i starts
-    element i) that must stay."""
+    """Element lengths of the adapted mesh, in order from the first node.  ``fixed``: indices
+    of nodes (node i starts element i) that must stay."""
     n = lengths.size
-    splits = np.ceil(np.log2(np.maximum(indicator / (SAFETY * target), 1.0)) / ORDER)
-    splits = np.minimum(splits, MAX_SPLITS).astype(int)
-    small = indicator * 2.0 ** ORDER < COARSEN * target
+    parts = np.ceil((indicator / (SAFETY * target)) ** (1.0 / ORDER) - 1e-9)
+    parts = np.clip(parts, 1, MAX_PARTS).astype(int)
     pieces, i = [], 0
     fixed = set(int(f) for f in fixed)
     while i < n:
         j = i + 1
-        if (j < n and small[i] and small[j] and j not in fixed
-                and abs(lengths[i] - lengths[j]) <= 1e-9 * lengths[i]):
-            pieces.append(lengths[i] + lengths[j])
-            i += 2
-            continue
-        pieces += [lengths[i] / 2 ** splits[i]] * 2 ** splits[i]
+        if j < n and j not in fixed and parts[i] == parts[j] == 1:
+            merged = lengths[i] + lengths[j]
+            # the pair's indicators scaled to the merged length by h^ORDER
+            predicted = max(indicator[i] * (merged / lengths[i]) ** ORDER,
+                            indicator[j] * (merged / lengths[j]) ** ORDER)
+            if predicted < COARSEN * target:
+                pieces.append(merged)
+                i += 2
+                continue
+        pieces += [lengths[i] / parts[i]] * parts[i]
         i += 1
     return _graded(np.array(pieces), closed)
 
 
 def _graded(lengths, closed):
-    """Bisect elements until neighbours differ by at most GRADING in length."""
+    """Split elements into equal parts until neighbours differ by at most GRADING in length."""
     while True:
         before = np.roll(lengths, 1) if closed else np.concatenate(([np.inf], lengths[:-1]))
         after = np.roll(lengths, -1) if closed else np.concatenate((lengths[1:], [np.inf]))
-        too_long = lengths > GRADING * (1.0 + 1e-9) * np.minimum(before, after)
-        if not np.any(too_long):
+        parts = np.ceil(lengths / (GRADING * np.minimum(before, after)) - 1e-9).astype(int)
+        parts = np.maximum(parts, 1)
+        if np.all(parts == 1):
             return lengths
-        lengths = np.repeat(np.where(too_long, 0.5 * lengths, lengths), np.where(too_long, 2, 1))
+        lengths = np.repeat(lengths / parts, parts)
 
 
 def adapted_nodes(mesh, indicator, target, max_elements, fixed=()):
@@ -211,15 +217,14 @@ def adapt(scene, model, problem, out=None, progress=None):
     the loop with its failure in ``warning`` and the previous level's model and solution kept.
     """
     settings = AdaptSettings.of(scene)
-    fixed = fixed_nodes(scene, model.mesh)
     done = Adapted(model, None)
     start = None
     for level in range(MAX_LEVELS):
         clock = time.perf_counter()
         solution, failure = problem.solve(model, start)
         if failure:
-            done.warning = (f"adapt level {level} ({model.mesh.n_elements} elements) did not "
-                            f"solve: {failure}")
+            done.warning = (f"[mesh] adapt: level {level} ({model.mesh.n_elements} elements) "
+                            f"did not solve: {failure}")
             if done.solution is None:
                 done.model, done.solution = model, solution
             done.failed = done.levels == []
@@ -242,7 +247,7 @@ def adapt(scene, model, problem, out=None, progress=None):
             break
         target = settings.tolerance * est.scale
         nodes, limited = adapted_nodes(model.mesh, est.element, target, settings.max_elements,
-                                       fixed)
+                                       fixed_nodes(scene, model.mesh))
         if nodes.size == model.mesh.x.size and np.array_equal(nodes, model.mesh.x):
             done.warning = (f"[mesh] adapt: max_elements = {settings.max_elements} reached with "
                             f"the estimate at {est.relative:.3g} of the largest axial force "

@@ -205,9 +205,9 @@ def build_model(scene, terms=(), **options):
     options.setdefault("assembly", analysis["assembly"])
     model = BeltModel(mesh, section, mesh.nodal_values(path), K0=K0, supports=supports,
                       loads=loads, gravity=gravity, transport=transport, transport_form=form,
-                      terms=extra, path=path, K0_release=release, moving=moving,
+                      terms=extra, path=path, regions=regions, K0_release=release,
+                      moving=moving,
                       inertia=analysis["kind"] in ("dynamic", "modes"), **options)
-    model.regions = regions
     model.built_with = (tuple(terms), dict(options))   # to build it again on an adapted mesh
     for term in model.terms:
         if analysis["kind"] not in term.analyses:

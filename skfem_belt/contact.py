@@ -243,6 +243,11 @@ class RollContact(Term):
         point, _, _, _ = self._evaluate(q_full, v_full, t, model.speed(t)[0])
         return np.unique(self.element[point])
 
+    def points_per_pulley(self, model, q_full, v_full, t):
+        """How many contact points are in contact with each pulley."""
+        _, pulley, _, _ = self._evaluate(q_full, v_full, t, model.speed(t)[0])
+        return np.bincount(pulley, minlength=self.n_pulleys)
+
     def report(self, model, q_full, v_full, t, v0, conditions=None):
         """Per pulley: belt torque and force on it; friction power; active points."""
         point, pulley, out, _ = self._evaluate(q_full, v_full, t, v0, conditions)

@@ -55,6 +55,7 @@ class BeltModel:
     transport : ``transport.Transport`` or None (the standard Lagrangian element)
     terms : further terms (``terms.base.Term``: pulleys, roll contact, ``FormTerm``)
     path : the reference path, kept for output (optional)
+    regions : the spans and wraps of a belt around pulleys (``beltpath.Region``), if known
     belt : the belt's own terms; None: ``terms.belt_terms`` of the keywords below
     K0, K0_release, loads, gravity, transport_form, assembly, inertia : what ``belt_terms``
         builds (reference curvature [1/m], its release times [s], ``NodalLoad``s, (gx, gy)
@@ -63,11 +64,12 @@ class BeltModel:
     """
 
     def __init__(self, mesh, section, reference, *, supports=(), transport=None, terms=(),
-                 path=None, belt=None, K0=0.0, K0_release=None, loads=(), gravity=None,
+                 path=None, regions=(), belt=None, K0=0.0, K0_release=None, loads=(), gravity=None,
                  transport_form="eq30", assembly="fast", inertia=True, moving=None):
         self.mesh = mesh
         self.section = section
         self.path = path
+        self.regions = tuple(regions)
         self.n_belt = mesh.n_dofs
         self.reference = np.asarray(reference, dtype=float)
         if self.reference.shape != (self.n_belt,):

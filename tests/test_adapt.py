@@ -92,7 +92,7 @@ def test_adapted_nodes_grade_keep_fixed_nodes_and_respect_max_elements():
     ratio = h[1:] / h[:-1]
     assert not limited and np.all(ratio <= 2.0 + 1e-9) and np.all(1.0 / ratio <= 2.0 + 1e-9)
     assert np.isin([0.0, 0.4, 1.0], nodes).all()            # supports' and loads' nodes stay
-    assert h.min() == pytest.approx(0.1 / 4)    # 10 / (2^3)^2 < 1 < 10 / 2^3: two bisections
+    assert h.min() == pytest.approx(0.1 / 3)    # 10 / 3^3 < 1 < 10 / 2^3: three parts
     assert h.max() == pytest.approx(0.2)                    # coarse elements merged
     nodes, limited = adapted_nodes(mesh, indicator, 1.0, 12, fixed=[0, 4, 10])
     assert limited and nodes.size - 1 <= 12
@@ -162,7 +162,7 @@ def test_effectivity_belt_drive(mesh, reference, tmp_path):
 
 def test_stationary_drive_adapts_to_the_tolerance(reference, tmp_path):
     """From the paper's 40 elements to below 1 %: levels in summary.json, meshes written with
-    their indicators, the true error below the tolerance too (measured: 40 -> 90 -> 92
+    their indicators, the true error below the tolerance too (measured: 40 -> 85 -> 91
     elements, estimates 12.2 %, 1.85 %, 0.88 %; true error 0.92 %)."""
     data = drive_data()
     data["mesh"]["adapt"] = {"tolerance": 0.01, "max_elements": 400}
@@ -243,3 +243,25 @@ def test_stationary_transfer_carries_pulleys_and_transport_speed(tmp_path):
                                mesh.evaluate(old_q, x)[0], rtol=0, atol=1e-12)
     (z_new, info), failure = problem.solve(new, (z, v0))
     assert failure is None and info["newton_iterations"] <= 8    # measured 3
+
+
+def test_static_cantilever_adapts_and_keeps_its_load_nodes(tmp_path):
+    """An open belt: the clamp's node, a load's node inside and the tip stay; the loop reaches
+    the tolerance and the true error (exact elastica) is close to the estimate."""
+    k = 2.0
+    scene = sb.Scene.from_dict({
+        "belt": {"EA": 1e7, "EI": EI, "rhoA": 1.0},
+        "path": {"kind": "line", "start": [0.0, 0.0], "end": [L, 0.0]},
+        "mesh": {"elements": 8, "adapt": {"tolerance": 0.3, "max_elements": 400}},
+        "support": [{"at": "start", "fix": ["rx", "ry", "dry"]}],
+        "load": [{"at": "end", "force": [0.0, -k * EI / L**2]}, {"at": 0.375, "moment": 0.0}],
+        "analysis": {"kind": "static", "load_steps": 10}})
+    result = sb.run(scene, out=tmp_path / "cantilever")
+    info = result.summary["adapt"]
+    mesh = result.model.mesh
+    assert info["estimate"] <= 0.3 and len(info["levels"]) > 2 and "warning" not in info
+    assert mesh.x[0] == 0.0 and mesh.x[-1] == L and 0.375 in mesh.x
+    x = mesh.sample(32)
+    true = np.max(np.abs(result.model.fields(result.q, x)["axial_force"]
+                         - tip_load_axial_force(k, x)))
+    assert true == pytest.approx(info["levels"][-1]["largest_indicator"], rel=0.05)

@@ -3,10 +3,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .. import diagnostics
 from ..adapt import AdaptSettings, adapt, model_on_nodes
 from ..beltpath import read_mesh
 from ..build import node_of
 from ..contact import RollContact
+from ..pulleys import Pulleys
 from ..drift import ContactDriftWatch, DriftControl
 from ..output import CsvAppender, PvdSeries, scene_parts, write_parts
 from ..plots import plot_profile, plot_pulleys, scene_pulleys
@@ -230,7 +232,7 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
     settings = newton_settings(analysis)
     summary = {"kind": "dynamic", "scheme": scheme.name, "alpha_m": scheme.alpha_m,
                "alpha_f": scheme.alpha_f, "beta": scheme.beta, "gamma": scheme.gamma}
-    adapt_warnings = []
+    adapt_warnings, start_warnings = [], []
     if AdaptSettings.of(scene) is not None:
         if resume:
             model = _resumed_mesh_model(scene, model, out)
@@ -275,6 +277,7 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
                 q0, v0, note = initial_state(scene, model, progress)
                 summary.update(note)
                 last = _Start(q0, v0)
+                start_warnings = diagnostics.at_start(model, model.expand(q0), analysis["dt"])
                 recorder(last)
                 contact = model.term_of(RollContact)
                 if contact is not None:
@@ -302,9 +305,11 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
                     "steps": recorder.steps, "newton_iterations": recorder.iterations,
                     "wall_time_s": clock.elapsed, "stats": stats.summary(),
                     "time_error_max": recorder.time_error_max,
-                    "warnings": warn(adapt_warnings
+                    "warnings": warn(adapt_warnings + start_warnings
                                      + (watch.warnings() if watch is not None else [])
-                                     + (contact_watch.warnings() if contact_watch else []))})
+                                     + (contact_watch.warnings() if contact_watch else [])
+                                     + diagnostics.at_state(model, q_full, v_full, last.t,
+                                                            model.speed(last.t)[0]))})
     if failure:
         summary["error"] = failure
     summary["interrupted"] = interrupted
@@ -330,10 +335,10 @@ def watched_groups(model):
     """What ``OversizedSteps`` watches: each free pulley's angular velocity and the belt's
     positions (free indices)."""
     groups = {}
-    for term in model.terms:
-        if getattr(term, "cyclic", False) and hasattr(term, "pulleys"):
-            for k, dof in zip(term.free, term.dofs()):
-                groups[f"{term.pulleys[k].name}.omega"] = (RATE, model.pattern.reduced[dof])
+    drive = model.term_of(Pulleys)
+    if drive is not None:
+        for k, dof in zip(drive.free, drive.dofs()):
+            groups[f"{drive.pulleys[k].name}.omega"] = (RATE, model.pattern.reduced[dof])
     positions = model.pattern.reduced[model.mesh.nodal_dofs[:2].ravel()]
     groups["the belt's displacement"] = (POSITION, positions[positions >= 0])
     return groups

@@ -1,11 +1,12 @@
 """Stability analysis ("modes"): the gyroscopic eigenproblem about stationary states."""
 import numpy as np
 
+from .. import diagnostics
 from ..output import write_csv
 from ..plots import plot_modes
 from ..solvers.eigen import classify, quadratic_eigenvalues
 from ..solvers.newton import SolverError, newton
-from .common import Clock, Result, finish, newton_settings, write_state
+from .common import Clock, Result, finish, newton_settings, warn, write_state
 from .stationary import stationary_state, target_speed
 
 
@@ -69,6 +70,8 @@ def run_modes(scene, model, out=None, progress=None):
                "flutter": first["flutter"] is not None, "flutter_v0": first["flutter"]}
     if failure:
         summary["error"] = failure
+    # no critical-speed warning: the analysis reports divergence and flutter itself
+    summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial())))
     summary["scene"] = scene.data
     q_free, v_free = model.split_stationary(q)
     q_full = model.expand(q_free)

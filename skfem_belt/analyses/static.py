@@ -1,4 +1,5 @@
 """Static analysis: Newton with load stepping, optionally tracking the tangent's stability."""
+from .. import diagnostics
 from ..adapt import AdaptSettings, adapt, transfer
 from ..solvers.newton import SolverError, newton
 from ..solvers.stability import locate_crossing, lowest_eigenvalue
@@ -41,6 +42,8 @@ def run_static(scene, model, out=None, progress=None):
     if adapted is not None:
         summary["adapt"] = adapted.summary(AdaptSettings.of(scene))
         summary["warnings"] += warn([adapted.warning] if adapted.warning else [])
+    summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial()))
+                                + diagnostics.at_state(model, q))
     summary["wall_time_s"] = clock.elapsed
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q)

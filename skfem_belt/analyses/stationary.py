@@ -9,6 +9,7 @@ law (eq 49 as written) starts from the tangential law's steady state.
 """
 import numpy as np
 
+from .. import diagnostics
 from ..adapt import AdaptSettings, adapt, transfer
 from ..contact import RollContact
 from ..pulleys import Pulleys
@@ -205,6 +206,9 @@ def run_stationary(scene, model, out=None, progress=None):
     if adapted is not None:
         summary["adapt"] = adapted.summary(AdaptSettings.of(scene))
         summary["warnings"] += warn([adapted.warning] if adapted.warning else [])
+    summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial()))
+                                + diagnostics.at_state(model, q_full, v_full, None,
+                                                       summary["v0"]))
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q_full, v_full, v0=summary["v0"],
                                  extra_columns=("speed",))

@@ -59,6 +59,11 @@ class BandedBordered:
         # where each stored entry goes: the band (LAPACK storage, column-major as gbtrf
         # wants it, so that it factors in place), B, C or D
         self._band = np.flatnonzero(in_band)
+        self._band_row, self._band_column = br[in_band], bc[in_band]
+        diagonal = np.flatnonzero(in_band & (rows == indices))
+        self._diagonal = diagonal[np.argsort(br[diagonal])]       # in band order
+        corner_diagonal = np.flatnonzero((br < 0) & (rows == indices))
+        self._border_diagonal = corner_diagonal[np.argsort(border_index[rows[corner_diagonal]])]
         width = 2 * self.kl + self.ku + 1
         self._band_flat = (self.kl + self.ku + br[in_band] - bc[in_band]) + bc[in_band] * width
         self._band_shape = (width, inner.size)
@@ -84,15 +89,11 @@ class BandedBordered:
 class _Factors:
     def __init__(self, solver, data):
         self.s = s = solver
+        ni = s._band_shape[1]
+        self.inner_scale = _equilibrating(data[s._diagonal])
         ab = np.zeros(s._band_shape, order="F")
-        ab.ravel(order="F")[s._band_flat] = data[s._band]
-        ni, diagonal = s._band_shape[1], s.kl + s.ku
-        self.inner_scale = _equilibrating(ab[diagonal])
-        ab *= self.inner_scale                             # columns, then rows by diagonals
-        for row in range(s.kl, ab.shape[0]):
-            offset = row - diagonal                        # ab[row, j] is J[j + offset, j]
-            first, last = max(0, -offset), min(ni, ni - offset)
-            ab[row, first:last] *= self.inner_scale[first + offset:last + offset]
+        ab.ravel(order="F")[s._band_flat] = (data[s._band] * self.inner_scale[s._band_row]
+                                             * self.inner_scale[s._band_column])
         self.lu, self.piv, info = dgbtrf(ab, s.kl, s.ku, overwrite_ab=True)
         if info != 0:
             raise SingularMatrix(f"band factorisation failed (info {info})")
@@ -103,7 +104,7 @@ class _Factors:
             C.ravel()[s._C_flat] = data[s._C]
             D = np.zeros((s.m, s.m))
             D.ravel()[s._D_flat] = data[s._D]
-            self.border_scale = _equilibrating(np.diagonal(D))
+            self.border_scale = _equilibrating(data[s._border_diagonal])
             B *= self.inner_scale[:, None] * self.border_scale
             C *= self.border_scale[:, None] * self.inner_scale[s._C_columns]
             D *= self.border_scale[:, None] * self.border_scale
