@@ -15,29 +15,45 @@ outward:
 - ``scene``, ``build``, ``analyses``, ``output``, ``cli``: scene files to results on disk
 - ``study``     sweeps: a scene for every combination of parameter values (local or Dask)
 
+The names below are imported when first used (``import skfem_belt`` itself loads neither
+scikit-fem nor numba, so a script or the command line pays only for what it touches).
+
 Quick start::
 
     import skfem_belt as sb
     result = sb.run(sb.load_scene("examples/cantilever_tip_moment.toml"), out="out")
     result.nodes["rx"], result.profile["bending_moment"], result.summary["converged"]
 """
-from .analyses import AnalysisFailed, Result, run
-from .build import build_model
-from .functions import PiecewiseLinear
-from .mesh import BeltMesh
-from .model import BeltModel, Support
-from .path import Arc, Chain, Line, arc, circle, line
-from .scene import Scene, load_scene
-from .schema import SceneError
-from .section import Section
-from .solvers.newton import NewtonSettings, SolverError
-from .solvers.statics import solve_static
-from .study import sweep
-from .terms import Conditions, FormTerm, NodalLoad, Term
-from .transport import Transport
+import importlib
 
-__all__ = ["AnalysisFailed", "Arc", "BeltMesh", "BeltModel", "Chain", "Conditions", "FormTerm", "Line",
-           "NewtonSettings",
-           "NodalLoad", "PiecewiseLinear", "Result", "Scene", "SceneError", "Section",
-           "SolverError", "Support", "Term", "Transport", "arc", "build_model", "circle", "line",
-           "load_scene", "run", "solve_static", "sweep"]
+# name -> the module that defines it
+_API = {
+    "AnalysisFailed": "analyses", "Result": "analyses", "run": "analyses",
+    "build_model": "build", "PiecewiseLinear": "functions", "BeltMesh": "mesh",
+    "BeltModel": "model", "Support": "model",
+    "Arc": "path", "Chain": "path", "Line": "path", "arc": "path", "circle": "path",
+    "line": "path", "Scene": "scene", "load_scene": "scene", "SceneError": "schema",
+    "Section": "section", "NewtonSettings": "solvers.newton", "SolverError": "solvers.newton",
+    "solve_static": "solvers.statics", "sweep": "study", "Conditions": "terms",
+    "FormTerm": "terms", "NodalLoad": "terms", "Term": "terms", "Transport": "transport",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name):
+    if name in _API:
+        value = getattr(importlib.import_module(f".{_API[name]}", __name__), name)
+    else:
+        try:                                   # a submodule: skfem_belt.pulleys, ...
+            value = importlib.import_module(f".{name}", __name__)
+        except ModuleNotFoundError as err:
+            if err.name != f"{__name__}.{name}":
+                raise                          # the submodule exists but needs a package
+            raise AttributeError(f"module 'skfem_belt' has no attribute {name!r}") from None
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_API))

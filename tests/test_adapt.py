@@ -150,9 +150,9 @@ def test_effectivity_tip_load(n, fix):
 ])
 def test_effectivity_belt_drive(mesh, reference, tmp_path):
     """Stationary paper drive against 630 elements.  Measured: 1.05, 1.02, 1.04, 2.29, 0.91,
-    0.64, 1.00.  (Of the meshes in benchmarks/reports/adaptive.md one is outside [1/3, 3]:
-    0.005 / 0.05 m graded by 1.3, 164 elements, 3.1: its true error, 0.14 N, is below what
-    the linear split of the wraps' contact loads resolves; see skfem_belt/estimate.py.)"""
+    0.64, 1.00.  (Meshes whose true error is below 0.25 % of the largest axial force, 0.17 N,
+    are outside [1/3, 3], up to 4.5 (benchmarks/reports/adaptive.md): the estimate's floor
+    from the split of the wraps' friction loads, see skfem_belt/estimate.py.)"""
     result = run(drive_data(mesh), tmp_path, "run")
     effectivity = estimate(result.model, result.q).largest / true_error(result, reference)
     assert 1 / 3 <= effectivity <= 3.0

@@ -661,6 +661,20 @@ def test_stationary_vector_drive_that_fails_names_its_start(tmp_path):
     assert "active_set_passes (this run: 1)" in str(failure.value)
     assert (tmp_path / "summary.json").exists()
 
+def test_a_load_above_the_friction_limit_is_reported_as_slip(tmp_path):
+    """mu = 0.3 on a half wrap with the drive's 42 N pretension transmits about
+    0.105 m * 2 * 42 N * tanh(0.3 pi / 2) = 3.9 N m (the capstan limit): 10 N m slips."""
+    data = stationary_scene_data()
+    data["contact"]["mu"] = 0.3
+    data["pulley"][1]["load_torque"] = 10.0
+    with pytest.raises(sb.AnalysisFailed) as failure:
+        sb.run(sb.Scene.from_dict(data), out=tmp_path)
+    message = str(failure.value)
+    assert message.startswith("the load torque 10 N m exceeds what friction transmits (about 3.9")
+    assert message.endswith("the belt slips on driven")
+    assert "active_set_passes" not in message
+
+
 def stationary_scene_data():
     data = tomllib.loads((DATA / "belt_drive_stationary.toml").read_text())
     data["mesh"]["file"] = str(ROOT / "meshes" / "paper_ale_40.vtu")

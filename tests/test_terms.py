@@ -164,3 +164,4 @@ def test_a_scene_assembled_from_the_forms_gives_the_same_result(name, tmp_path):
         results[assembly] = sb.run(scene, out=tmp_path / assembly).q
     scale = np.abs(results["fast"]).max()
     assert np.abs(results["fast"] - results["forms"]).max() <= 1e-9 * scale
+

@@ -16,8 +16,12 @@ from ..pulleys import Pulleys
 from ..solvers.newton import SolverError, newton
 from ..solvers.stationary import CriticalSpeed, continue_in_speed, zero_drift_speed
 from ..solvers.statics import solve_static
+from ..scene import ANALYSIS
 from ..terms import GaugeSpring
 from .common import Clock, Result, finish, newton_settings, warn, write_state
+
+
+DEFAULT_PASSES = ANALYSIS.keys["active_set_passes"].default
 
 
 def target_speed(model):
@@ -103,12 +107,49 @@ def _steady_drive(scene, model, v0, static, settings, info):
         else:
             v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings)
     except SolverError as err:
-        if hint is None:
+        slipping = gross_slip(model, static.final, contact)
+        if slipping:
+            return static.final, info, slipping
+        if settings.max_passes >= DEFAULT_PASSES:
+            hint = ""                    # more passes than the default settle no further here
+        elif hint is None:
             hint = f"; more {passes} may settle them" if "unsettled" in str(err) else ""
         return static.final, info, f"stationary belt drive: {err}{hint}"
     info["newton_iterations"] += count
     info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
     return z, info, None
+
+
+def gross_slip(model, z_static, contact):
+    """The message for a load torque above what friction can transmit, or None.
+
+    The capstan (Euler-Eytelwein) limit of a pulley wrapped by the angle theta: the tight and
+    slack side tensions satisfy N_t / N_s <= exp(mu theta), with N_t + N_s = 2 N_0 (N_0 the
+    static pretension, the mean axial force of the spans), so the torque it transmits is at
+    most T_max = (r + H/2) 2 N_0 tanh(mu theta / 2).  An estimate (belt inertia, bending and
+    the penalty contact's compliance are left out); a load within 5 % of it may or may not
+    slip."""
+    drive = model.term_of(Pulleys)
+    if contact is None or drive is None or not model.regions:
+        return None
+    q = model.expand(model.split_stationary(z_static)[0])
+    spans = [r for r in model.regions if r.kind == "span"]
+    x = np.concatenate([np.linspace(r.start, r.end, 17)[1:-1] for r in spans])
+    pretension = float(np.mean(model.fields(q, np.mod(x, model.mesh.length))["axial_force"]))
+    radius_offset = 0.5 * model.section.thickness
+    for k, pulley in enumerate(drive.pulleys):
+        if pulley.load_torque is None:
+            continue
+        wrap = sum(r.end - r.start for r in model.regions if r.kind == "wrap" and r.pulley == k)
+        theta = wrap / (pulley.radius + radius_offset)
+        limit = (pulley.radius + radius_offset) * 2.0 * max(pretension, 0.0) * np.tanh(
+            0.5 * contact.mu * theta)
+        load = abs(pulley.load_torque.final)
+        if load > 0.95 * limit:
+            return (f"the load torque {load:.3g} N m exceeds what friction transmits (about "
+                    f"{limit:.3g} N m: mu = {contact.mu:g}, wrap {np.degrees(theta):.0f} deg, "
+                    f"pretension {pretension:.3g} N): the belt slips on {pulley.name}")
+    return None
 
 
 def _from_start(scene, model, v0, start, settings, info):
