@@ -638,6 +638,44 @@ def scene_line(element):
             f"and every {a.get('output_every', 10)} to .vtu")
 
 
+ITERATION_WINDOWS = ((0.0, 0.05), (0.05, 0.6), (0.6, 1.0))   # pretension, spin-up, full speed
+
+
+def profile_section(stats, history, what):
+    """Markdown lines: where the time loop of one run goes per Newton iteration (summary.json
+    "stats"), and its Newton iterations per step over time (history.csv)."""
+    n, steps = max(stats["newton_iterations"], 1), max(stats["steps"], 1)
+    parts = {"assembly (residuals, Jacobians, contact branches)": stats["assembly_time_s"],
+             "factorisation": stats["factorization_time_s"], "solves": stats["solve_time_s"],
+             "output (observer)": stats["observer_time_s"]}
+    parts["Python overhead of the loop and the solver"] = stats["wall_time_s"] - sum(parts.values())
+    lines = [f"### Profile of {what}\n",
+             f"Time loop {stats['wall_time_s']:.2f} s: {stats['steps']} steps "
+             f"({stats['rejected_steps']} attempts rejected: {stats['rejections']}), "
+             f"{stats['newton_iterations']} Newton iterations ({n / steps:.2f} per step), "
+             f"{stats['evaluations']} evaluations ({stats['evaluations'] / steps:.2f} per step), "
+             f"{stats['jacobians']} Jacobians of which {stats['factorizations']} factorised.\n",
+             "| part | s | ms per iteration | share |", "|---|---|---|---|"]
+    lines += [f"| {k} | {v:.3f} | {1e3 * v / n:.3f} | {v / stats['wall_time_s']:.0%} |"
+              for k, v in parts.items()]
+    t, it = history["t"], history["newton_iterations"]
+    lines += ["", "Newton iterations per step over time:", "",
+              "| window [s] | steps | iterations per step |", "|---|---|---|"]
+    for a, b in ITERATION_WINDOWS:
+        keep = (t > a) & (t <= b + 1e-12)
+        if np.any(keep):
+            lines.append(f"| {a:g}-{b:g} | {int(keep.sum())} | {it[keep].mean():.2f} |")
+    lines.append("")
+    return lines
+
+
+def print_profile(run_dir):
+    """``--profile RUN_DIR``: the profile section of a finished run of the transport scene."""
+    summary = json.loads((run_dir / "summary.json").read_text())
+    print("\n".join(profile_section(summary["stats"], read_history(run_dir / "history.csv"),
+                                    f"the run in {run_dir}")))
+
+
 def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, errors, cross,
                  finest, stationary, agreement, variants, args, elapsed):
     t_end = plan["t_end"]
@@ -711,6 +749,9 @@ def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, err
       f"{'met' if standard['converged'] and se['max'] <= TARGET_ERROR else 'not met'}, the wall "
       f"part {'met' if standard['converged'] and standard['wall'] < budget else 'not met'}.  Paper: "
       f"{PAPER_WALL['standard']:g} s.\n")
+    lines += profile_section(target["stats"], target["history"],
+                             f"the transport scene as committed (its first timed run; "
+                             f"max error {te['max']:.4f} rad/s)")
     for e in ELEMENTS:
         best = cheapest([r for r in sweeps if r["element"] == e], errors, TARGET_ERROR)
         w(f"- Cheapest {e} run of the sweep within {TARGET_ERROR:g} rad/s of its reference: "
@@ -951,7 +992,12 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true",
                         help=f"{QUICK['t_end']:g} s simulated, coarse references, fewer runs "
                              "(a smoke test, not a measurement)")
+    parser.add_argument("--profile", type=Path, default=None, metavar="RUN_DIR",
+                        help="print the profile section of a finished run (its summary.json "
+                             "and history.csv) and stop")
     args = parser.parse_args(argv)
+    if args.profile is not None:
+        return print_profile(args.profile)
     plan = QUICK if args.quick else FULL
     if args.quick:
         args.repeats = 1

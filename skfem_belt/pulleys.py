@@ -21,6 +21,13 @@ from .functions import PiecewiseLinear
 from .terms.base import Term
 
 
+# A bearing damping [N m s] added in steady evaluations only: a free pulley that touches
+# nothing (an idler the belt lifts off, a Newton iterate) has an undetermined angular velocity
+# there, which makes the steady equations singular; this sets it to zero and changes the
+# torques of the others by 1e-9 omega N m.
+STEADY_DAMPING = 1e-9
+
+
 @dataclass(frozen=True)
 class Pulley:
     name: str
@@ -162,6 +169,8 @@ class Pulleys(Term):
         dofs = self.dofs()
         inertia = np.array([self.pulleys[k].inertia for k in self.free])
         damping = np.array([self.pulleys[k].damping for k in self.free])
+        if s.steady:
+            damping = damping + STEADY_DAMPING
         omega = s.v[dofs]
         load, dload = self._load(s.t, omega, s.torque)
         acc.residual[dofs] += inertia * s.a[dofs] + damping * omega + load

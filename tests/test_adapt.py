@@ -265,3 +265,15 @@ def test_static_cantilever_adapts_and_keeps_its_load_nodes(tmp_path):
     true = np.max(np.abs(result.model.fields(result.q, x)["axial_force"]
                          - tip_load_axial_force(k, x)))
     assert true == pytest.approx(info["levels"][-1]["largest_indicator"], rel=0.05)
+
+
+def test_resumed_dynamic_run_continues_on_the_adapted_mesh(tmp_path):
+    data = drive_data(kind="dynamic")
+    data["analysis"].update(t_end=0.005, dt=2.5e-3)
+    data["mesh"]["adapt"] = {"tolerance": 0.02, "max_elements": 400}
+    first = run(data, tmp_path, "resumed")
+    data["analysis"]["t_end"] = 0.01
+    resumed = sb.run(sb.Scene.from_dict(data, source=DRIVE), out=tmp_path / "resumed",
+                     resume=True)
+    np.testing.assert_array_equal(resumed.model.mesh.x, first.model.mesh.x)
+    assert resumed.converged and resumed.summary["t"] == pytest.approx(0.01)

@@ -887,3 +887,18 @@ def test_stationary_drive_with_the_vector_law_matches_the_long_dynamic_run(long_
     summary = stationary_vector.summary
     assert summary["pulleys"]["driven"]["omega"] == pytest.approx(omega, abs=2e-3)
     assert summary["v0"] == pytest.approx(v0_dynamic + drift, abs=0.1 * abs(drift))
+
+
+def test_a_free_pulley_the_belt_does_not_touch_keeps_the_steady_equations_regular(tmp_path):
+    """Its angular velocity does not enter the steady equations of the others: without the
+    steady bearing damping (1e-9 N m s) the tangent is singular; with it the idler rests."""
+    data = stationary_scene_data()
+    data["pulley"].append({"name": "idler", "center": [0.15, 0.4], "radius": 0.03,
+                           "inertia": 0.01})
+    data["path"]["pulleys"] = ["driver", "driven"]
+    data["analysis"] = {"kind": "static"}
+    result = sb.run(sb.Scene.from_dict(data), out=tmp_path)
+    drive = result.model.term_of(sb.pulleys.Pulleys)
+    state = drive.state(result.q, np.zeros_like(result.q), None)
+    assert result.summary["converged"]
+    assert state.omega[drive.index("idler")] == 0.0
