@@ -29,7 +29,7 @@ What it measures
    driven omega of the dynamic drive at dt = 2e-4 and of the stationary drive on meshes that
    halve in size, the observed order from successive differences, and the cost.
 
-Run:  python benchmarks/adaptive.py [--out DIR] [--quick] [--skip-quadrature]
+Run:  python benchmarks/adaptive.py [--out DIR] [--quick] [--skip-quadrature | --only-quadrature]
 Writes DIR/adaptive.md, DIR/adaptive.png and DIR/adaptive.json (DIR defaults to
 benchmarks/reports; ``--quick``: fewer meshes, 0.2 s simulated, to a temporary folder).
 """
@@ -134,8 +134,8 @@ def family(mesh):
 # ---- 1. stationary drive ---------------------------------------------------------------------
 
 def stationary_meshes(quick):
-    contacts = (0.02, 0.01, 0.005) if quick else (0.02, 0.014, 0.01, 0.007, 0.005, 0.0035,
-                                                     0.0025)
+    contacts = (0.02, 0.01, 0.005) if quick else (0.02, 0.014, 0.01, 0.0085, 0.007, 0.006,
+                                                     0.005, 0.0035, 0.0025)
     meshes = [None] + [{"elements": n} for n in ((80, 160) if quick else (40, 80, 160, 320))]
     for c in contacts:
         for ratio in ((5,) if quick else (2.5, 5, 10)):
@@ -143,7 +143,8 @@ def stationary_meshes(quick):
             for grading in ((1.5,) if quick else (1.2, 1.5, 2.0)):
                 meshes.append({"contact_size": c, "span_size": max(ratio * c, 0.05),
                                "grading": grading})
-    tolerances = (0.05, 0.01) if quick else (0.05, 0.03, 0.02, 0.015, 0.01, 0.007, 0.005, 0.003)
+    tolerances = (0.05, 0.01) if quick else (0.05, 0.03, 0.02, 0.015, 0.012, 0.01, 0.007,
+                                             0.005, 0.003)
     adaptive = []
     for tol in tolerances:
         adaptive.append({"file": "paper_ale_40.vtu",
@@ -399,9 +400,10 @@ def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrat
     failed = [r for r in stationary["rows"] if r["failure"]]
     out += ["", f"Effectivity over all {eff.size} solved meshes: {eff.min():.2f} - "
             f"{eff.max():.2f} (median {np.median(eff):.2f}); outside [1/3, 3]: "
-            + (", ".join(outside) or "none") + ".  Estimates above the true error come from "
-            "the wraps' ends, where the contact loads change faster than the linear load "
-            "density that splits them between elements (skfem_belt/estimate.py)."
+            + (", ".join(outside) or "none") + ".  Estimates above 3x the true error are "
+            "the floor the wraps' element size sets where the friction reverses before the "
+            "belt leaves the driver (a kink in N that neither the split of the loads nor the "
+            "recovered interpolant follows inside an element; skfem_belt/estimate.py)."
             + (f"  {len(failed)} fixed meshes found no drift-free steady state (their Newton "
                "solve from the static state failed: " + ", ".join(r["label"] for r in failed)
                + ")." if failed else ""), ""]
@@ -452,6 +454,8 @@ def main(argv=None):
     parser.add_argument("--quick", action="store_true")
     parser.add_argument("--skip-quadrature", action="store_true",
                         help="leave out section 4 (its dynamic runs take most of the time)")
+    parser.add_argument("--only-quadrature", action="store_true",
+                        help="run section 4 alone, sections 1-3 read from DIR/adaptive.json")
     args = parser.parse_args(argv)
     if args.out is None:
         args.out = (Path(tempfile.gettempdir()) / "adaptive_quick" if args.quick
@@ -459,26 +463,35 @@ def main(argv=None):
     args.out.mkdir(parents=True, exist_ok=True)
     info = describe(("skfem_belt",))
     workdir = Path(tempfile.mkdtemp(prefix="adaptive_"))
+    numbers = args.out / "adaptive.json"
+    earlier = json.loads(numbers.read_text()) if args.only_quadrature else {}
     try:
         timed_run(drive(), workdir)                      # numba compilation before timing
-        log("stationary drive")
-        stationary = stationary_study(workdir, args.quick)
-        verdict = goal(stationary["rows"])
-        log("dynamic drive")
-        dynamic = dynamic_study(workdir, args.quick)
-        log("statics")
-        statics = statics_study(workdir, args.quick)
-        quadrature = (None if args.skip_quadrature
-                      else contact_quadrature_study(workdir, args.quick))
+        if args.only_quadrature:
+            stationary, verdict, dynamic, statics = (earlier[k] for k in ("stationary", "goal",
+                                                                          "dynamic", "statics"))
+        else:
+            log("stationary drive")
+            stationary = stationary_study(workdir, args.quick)
+            verdict = goal(stationary["rows"])
+            log("dynamic drive")
+            dynamic = dynamic_study(workdir, args.quick)
+            log("statics")
+            statics = statics_study(workdir, args.quick)
+        quadrature = None
+        if not args.skip_quadrature:
+            log("contact quadrature")
+            quadrature = contact_quadrature_study(workdir, args.quick)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
+    elapsed = time.perf_counter() - _T0 + earlier.get("elapsed", 0.0)
     png = args.out / "adaptive.png"
     write_plot(png, stationary, dynamic, statics, quadrature)
     write_report(args.out / "adaptive.md", png, info, stationary, verdict, dynamic, statics,
-                 quadrature, time.perf_counter() - _T0)
-    (args.out / "adaptive.json").write_text(json.dumps(
+                 quadrature, elapsed)
+    numbers.write_text(json.dumps(
         dict(stationary=stationary, goal=verdict, dynamic=dynamic, statics=statics,
-             quadrature=quadrature),
+             quadrature=quadrature, elapsed=elapsed),
         indent=1, default=lambda o: o.item() if hasattr(o, "item") else str(o)))
     log(f"wrote {args.out / 'adaptive.md'}")
 

@@ -54,6 +54,11 @@ the error at 0.3, 0.6 and 1.0 s.
    for the paper-mesh pair with the other stress-free configuration and with the other friction
    law.  The transport element's configuration drift: ``tangential_displacement`` at 1 s.
 
+The report's target section ends with the profile of the transport scene as committed (its first
+timed run): time per Newton iteration in assembly, factorisation, solves, output and the rest,
+and Newton iterations per step over the pretension, spin-up and full-speed windows;
+``--profile RUN_DIR`` prints that section for any finished run (summary.json, history.csv).
+
 Run:  python benchmarks/belt_drive.py [--out DIR] [--repeats N] [--reuse-references] [--quick]
 Writes DIR/belt_drive.md, DIR/belt_drive.png, DIR/belt_drive.json and the reference data files
 (DIR defaults to benchmarks/reports; ``--quick``: 0.15 s simulated, coarse references, fewer

@@ -15,15 +15,14 @@ Sizes
 The axial force error of an element shrinks like h^ORDER: r' of the cubic Hermite element
 converges like h^3, and so does N = EA (|r'| - 1) once the mesh resolves the bending boundary
 layers (measured on the paper's drive, meshes 40-78-158-316: orders 1.4, 2.3, 2.8).  An element
-with indicator eta is split into k equal parts, k^ORDER >= eta / (SAFETY target) (any k, not
-only powers of 2: on the paper's drive 3 % fewer elements than bisection for the same error);
-two neighbours whose indicators, scaled to their merged length, stay below COARSEN times the
-target are merged.  Then elements longer than GRADING times a neighbour are split.  Nodes that
+with indicator eta is split into k equal parts, k^ORDER >= eta / (SAFETY target) (any k: powers
+of 2 would make elements up to 2x smaller than asked); two neighbours whose indicators, scaled
+to their merged length, stay below COARSEN times the target are merged.  Then elements longer than GRADING times a neighbour are split.  Nodes that
 supports and loads sit on, and the scene's first node, are never removed.  What this costs
-against an ideal mesh: on the paper's drive at 1 %, 88-91 elements where the sizes h^3 ~
+against an ideal mesh: on the paper's drive at 1 %, 79 elements where the sizes h^3 ~
 1 / error of a fine mesh's true errors ask for about 65 (the error of one element also
 depends on its neighbours: a level gets to about 2x the target, not to it, and the next level
-adds elements rather than moving them).
+adds elements where the first put too few and merges only where it put far too many).
 
 Transfer
 --------
@@ -41,8 +40,9 @@ from .build import build_model
 from .estimate import estimate
 
 ORDER = 3.0             # convergence order of an element's indicator in its size
-SAFETY = 1.0            # refine to the target itself (0.5: one level less, 40 % more elements)
-COARSEN = 0.25          # merge pairs whose merged indicator is predicted below this x target
+SAFETY = 1.0            # refine to the target itself (less: fewer levels, more elements)
+COARSEN = 0.8           # merge pairs whose merged indicator is predicted below this x target
+                        # (1.0: the next level splits some merged pairs again)
 GRADING = 2.0           # largest length ratio of neighbouring elements
 MAX_PARTS = 8           # parts one element is split into per level
 MAX_LEVELS = 8

@@ -36,11 +36,13 @@ the element and 0 beyond is in the finite element space: Galerkin orthogonality)
 Measured effectivity (estimate / true error; ``tests/test_adapt.py``,
 ``benchmarks/reports/adaptive.md``): 1.00 on the cantilever under a tip moment and under a tip
 load (exact solutions, 8-64 elements, also where locking puts N_h off by 100 times N); on the
-paper's drive against 630 elements, 0.46-4.5 over 62 uniform, piecewise-uniform, graded and
-adapted meshes (median 1.13), within [1/3, 3] wherever the true error is above 0.25 % of the
-largest axial force.  Below that the estimate has a floor (about 0.5 N with 5 mm elements on
-the wraps, 0.13 N with 2.5 mm): step 2, where the friction load changes abruptly (stick to
-slip near the ends of the wraps) and a linear load density splits it only approximately.
+paper's drive against 630 elements, 0.46-4.5 over 77 uniform, piecewise-uniform, graded and
+adapted meshes (median 1.26).  Above 3 it is where the wraps' elements set a floor to the
+estimate: just before the belt leaves the driver the friction reverses, N' jumps by about
+1000 N/m within a few millimetres, and neither the linear load density of step 2 nor the
+C1 interpolant of step 4 follows that kink inside an element.  The floor is about 1.8 N with
+8.5 mm elements on the wraps, 0.5 N with 5 mm and 0.13 N with 2.5 mm, up to 3.6x the true
+error there: conservative, it makes the adaptive meshes finer on the wraps than they need.
 
 The contact pressure gets an indicator of its resolution (``pressure``, [Pa]): the same
 interpolant of its own nodal values against the pressure itself, reported with each level's

@@ -66,3 +66,21 @@ def contact_part(model, q, v, a, t, active, coefficients=None):
                 - model.evaluate(q, v, a, t, jacobian=False, active=off)[0])
     return (model.evaluate(q, v, a, t, coefficients=coefficients, active=active)[1]
             - model.evaluate(q, v, a, t, coefficients=coefficients, active=off)[1]).toarray()
+
+
+def central_differences(model, q, v, a, t, active, derivative, h):
+    """The contact's Jacobian by DOFs (``derivative`` "q") or velocities ("v"), by central
+    differences of step h of ``contact_part``."""
+    n = model.n
+    J = np.zeros((n, n))
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = h
+        if derivative == "q":
+            plus = contact_part(model, q + e, v, a, t, active)
+            minus = contact_part(model, q - e, v, a, t, active)
+        else:
+            plus = contact_part(model, q, v + e, a, t, active)
+            minus = contact_part(model, q, v - e, a, t, active)
+        J[:, j] = (plus - minus) / (2.0 * h)
+    return J

@@ -2,13 +2,12 @@
 ``[mesh] adapt`` loop of static, stationary and dynamic runs.
 
 Effectivity = estimated max |N_h - N| / true max |N_h - N|, the true error against an exact
-solution (statics) or a 630-element mesh (the paper's drive).  Measured values are quoted at
-each assertion; the bounds are the issue's [1/3, 3] unless a comment says why not.
+solution (statics) or a 630-element mesh (the paper's drive), within the issue's [1/3, 3];
+the measured values are quoted at each test.
 """
 import json
 import math
 import tomllib
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -47,16 +46,12 @@ def run(data, tmp_path, name):
     return sb.run(sb.Scene.from_dict(data, source=DRIVE), out=tmp_path / name)
 
 
-@lru_cache(maxsize=None)
-def drive_reference(tmp_root):
-    result = run(drive_data(REFERENCE_MESH), Path(tmp_root), "reference")
-    x = np.linspace(0.0, result.model.mesh.length, 20001)[:-1]
-    return x, result.model.fields(result.q, x)["axial_force"]
-
-
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    return drive_reference(str(tmp_path_factory.mktemp("adapt_reference")))
+    """(x, N) of the drive on 630 elements at 20000 arc lengths."""
+    result = run(drive_data(REFERENCE_MESH), tmp_path_factory.mktemp("adapt"), "reference")
+    x = np.linspace(0.0, result.model.mesh.length, 20001)[:-1]
+    return x, result.model.fields(result.q, x)["axial_force"]
 
 
 def true_error(result, reference):
@@ -70,7 +65,7 @@ def true_error(result, reference):
 def test_hermite_insertion_is_exact(closed):
     """Nodes inserted into cubic Hermite elements carry the old r, r' (and so r'') exactly."""
     rng = np.random.default_rng(1)
-    old = (BeltMesh(np.sort(rng.uniform(0.0, 1.3, 9)) - 0.0, closed=True, length=1.4)
+    old = (BeltMesh(np.sort(rng.uniform(0.0, 1.3, 9)), closed=True, length=1.4)
            if closed else BeltMesh(np.concatenate(([0.0], np.sort(rng.uniform(0, 1, 7)), [1.0]))))
     q = rng.normal(size=old.n_dofs)
     inserted = old.element_start[:, None] + old.element_length[:, None] * [[0.0, 0.3, 0.75]]
@@ -150,9 +145,9 @@ def test_effectivity_tip_load(n, fix):
 ])
 def test_effectivity_belt_drive(mesh, reference, tmp_path):
     """Stationary paper drive against 630 elements.  Measured: 1.05, 1.02, 1.04, 2.29, 0.91,
-    0.64, 1.00.  (Meshes whose true error is below 0.25 % of the largest axial force, 0.17 N,
-    are outside [1/3, 3], up to 4.5 (benchmarks/reports/adaptive.md): the estimate's floor
-    from the split of the wraps' friction loads, see skfem_belt/estimate.py.)"""
+    0.64, 1.00.  (Finer meshes are up to 4.5 (benchmarks/reports/adaptive.md): the floor
+    that the wraps' element size sets to the estimate where the friction reverses, see
+    skfem_belt/estimate.py.)"""
     result = run(drive_data(mesh), tmp_path, "run")
     effectivity = estimate(result.model, result.q).largest / true_error(result, reference)
     assert 1 / 3 <= effectivity <= 3.0
@@ -162,7 +157,7 @@ def test_effectivity_belt_drive(mesh, reference, tmp_path):
 
 def test_stationary_drive_adapts_to_the_tolerance(reference, tmp_path):
     """From the paper's 40 elements to below 1 %: levels in summary.json, meshes written with
-    their indicators, the true error below the tolerance too (measured: 40 -> 85 -> 91
+    their indicators, the true error below the tolerance too (measured: 40 -> 85 -> 79
     elements, estimates 12.2 %, 1.85 %, 0.88 %; true error 0.92 %)."""
     data = drive_data()
     data["mesh"]["adapt"] = {"tolerance": 0.01, "max_elements": 400}

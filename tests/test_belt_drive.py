@@ -902,3 +902,22 @@ def test_a_free_pulley_the_belt_does_not_touch_keeps_the_steady_equations_regula
     state = drive.state(result.q, np.zeros_like(result.q), None)
     assert result.summary["converged"]
     assert state.omega[drive.index("idler")] == 0.0
+
+
+@pytest.mark.parametrize("elements", [12, 16, 1000, pytest.param(10_000, marks=pytest.mark.slow)])
+def test_static_drive_on_uniform_meshes_converges(elements, tmp_path):
+    """The released wrapped curvature is released with the load factor in static load
+    stepping (the wrapped reference is in equilibrium at load 0): coarse, fine and 10^4
+    element meshes reach the pre-tensioned state, whose mean span tension is the same (a
+    released belt at load 0 springs off its pulleys, and Newton diverged from there)."""
+    data = sb.load_scene(ROOT / "examples" / "paper_belt_drive_ale.toml").data
+    keep = ("tolerance", "max_iterations", "active_set_passes", "load_steps", "assembly")
+    data["analysis"] = {"kind": "static", **{k: data["analysis"][k] for k in keep}}
+    data["mesh"] = {"elements": elements}
+    result = sb.run(sb.Scene.from_dict(data), out=tmp_path)
+    model = result.model
+    spans = [r for r in model.regions if r.kind == "span"]
+    x = np.concatenate([np.linspace(r.start, r.end, 9)[1:-1] for r in spans])
+    tension = np.mean(model.fields(result.q, x)["axial_force"])
+    assert result.summary["converged"]
+    assert tension == pytest.approx(42.4, rel=0.03)

@@ -28,7 +28,8 @@ from skfem_belt.contact import RollContact
 from skfem_belt.pulleys import Pulley, Pulleys
 from skfem_belt.solvers.newton import newton
 
-from helpers import contact_part, contact_term, frozen_branches, pair_count
+from helpers import (central_differences, contact_part, contact_term, frozen_branches,
+                     pair_count)
 
 ROOT = Path(__file__).resolve().parents[1]
 # friction laws the package offers: eq 49 along t_roll from the tangential slip rate, and (if
@@ -168,22 +169,11 @@ def test_contact_jacobian_by_central_differences(kind, law):
         assert np.all(counts >= 2), f"every branch on pulley {pulley}: {counts}"
     assert np.count_nonzero(natural[:pair_count(contact)]) > 20
     pulley = model.cyclic
-    n = model.n
     for active in (natural, frozen):
         for coefficients, h, derivative in (((1.0, 0.0, 0.0), 1e-7, "q"),
                                             ((0.0, 1.0, 0.0), 1e-4, "v")):
             J = contact_part(model, q, v, a, t, active, coefficients)
-            J_fd = np.zeros_like(J)
-            for j in range(n):
-                e = np.zeros(n)
-                e[j] = h
-                if derivative == "q":
-                    plus = contact_part(model, q + e, v, a, t, active)
-                    minus = contact_part(model, q - e, v, a, t, active)
-                else:
-                    plus = contact_part(model, q, v + e, a, t, active)
-                    minus = contact_part(model, q, v - e, a, t, active)
-                J_fd[:, j] = (plus - minus) / (2.0 * h)
+            J_fd = central_differences(model, q, v, a, t, active, derivative, h)
             error = np.abs(J - J_fd)
             assert error.max() <= 1e-7 * np.abs(J_fd).max(), (derivative, error.max())
             # the couplings with the free pulley: its torque row (K and C), its omega column

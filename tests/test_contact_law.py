@@ -23,7 +23,8 @@ from skfem_belt.contact_kernels import (BRANCH, FORCE_X, FORCE_Y, FRICTION, FRIC
 from skfem_belt.contact_law import contact_law, surface_point
 from skfem_belt.pulleys import Pulley, Pulleys
 
-from helpers import contact_part, contact_term, frozen_branches, graded_nodes
+from helpers import (central_differences, contact_part, contact_term, frozen_branches,
+                     graded_nodes)
 
 LAWS = ["tangential", "vector"]
 W, H = 0.08, 0.01
@@ -178,22 +179,6 @@ def test_compiled_law_equals_the_reference_on_frozen_branches(law):
     touching = ref.gap[pair] < 0.0
     assert np.count_nonzero(~touching) > 5
     assert np.array_equal(out[touching, BRANCH], ref.branch[pair][touching])
-
-
-def central_differences(model, q, v, a, t, active, derivative, h):
-    n = model.n
-    J = np.zeros((n, n))
-    for j in range(n):
-        e = np.zeros(n)
-        e[j] = h
-        if derivative == "q":
-            plus = contact_part(model, q + e, v, a, t, active)
-            minus = contact_part(model, q - e, v, a, t, active)
-        else:
-            plus = contact_part(model, q, v + e, a, t, active)
-            minus = contact_part(model, q, v - e, a, t, active)
-        J[:, j] = (plus - minus) / (2.0 * h)
-    return J
 
 
 @pytest.mark.parametrize("law", LAWS)

@@ -18,7 +18,11 @@ import pytest
 import scipy.sparse as sp
 
 import skfem_belt as sb
+from skfem_belt.analyses.common import newton_settings
+from skfem_belt.analyses.dynamic import make_scheme, step_control, watched_groups
+from skfem_belt.build import build_model
 from skfem_belt.solvers.dynamics import TIME_ERROR, StepControl, TimeErrorControl, integrate
+from skfem_belt.solvers.oversized_steps import OversizedSteps
 from skfem_belt.solvers.schemes import Scheme
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
@@ -97,23 +101,31 @@ def test_steps_are_sized_for_the_tolerance_within_shrink_and_grow():
         TimeErrorControl(1.0, tolerance=0.0)
 
 
-def paper_drive(tmp_path, dt):
-    scene = sb.load_scene(EXAMPLES / "paper_belt_drive_ale.toml",
-                          [f"analysis.dt={dt}", "analysis.t_end=0.2", "analysis.output_every=1000"])
-    out = tmp_path / f"dt{dt}"
-    sb.run(scene, out=out)
-    return json.loads((out / "summary.json").read_text()), out
+PAPER = ["analysis.t_end=0.2", "analysis.output_every=1000"]
 
 
-def test_oversized_steps_on_the_paper_drive_warn(tmp_path):
-    summary, out = paper_drive(tmp_path, 2.5e-3)
+def test_the_scenes_step_on_the_paper_drive_gives_no_warning(tmp_path):
+    scene = sb.load_scene(EXAMPLES / "paper_belt_drive_ale.toml", PAPER)
+    sb.run(scene, out=tmp_path)
+    summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["warnings"] == []
-    header = (out / "history.csv").read_text().splitlines()[0].split(",")
-    assert "time_error" in header
     assert summary["time_error_max"] > 0.0
-    for dt in (5e-3, 10e-3, 20e-3, 50e-3):
-        summary, _ = paper_drive(tmp_path, dt)
-        assert any("time step too long" in w for w in summary["warnings"]), dt
+    header = (tmp_path / "history.csv").read_text().splitlines()[0].split(",")
+    assert "time_error" in header
+
+
+@pytest.mark.parametrize("dt", [5e-3, 10e-3, 20e-3, 50e-3])
+def test_oversized_steps_on_the_paper_drive_warn(dt):
+    """The watch as ``run_dynamic`` sets it up, on the loop alone (no output files)."""
+    scene = sb.load_scene(EXAMPLES / "paper_belt_drive_ale.toml", PAPER + [f"analysis.dt={dt}"])
+    model = build_model(scene)
+    analysis = scene["analysis"]
+    q0, v0 = model.initial(), np.zeros(model.n)
+    watch = OversizedSteps(watched_groups(model), q0, v0)
+    integrate(model, q0, v0, 0.0, analysis["t_end"], make_scheme(analysis),
+              step_control(analysis), newton_settings(analysis), observer=watch,
+              stops=model.breakpoints())
+    assert any("the belt's displacement" in w for w in watch.warnings())
 
 
 def test_every_analysis_has_a_warnings_list(tmp_path):

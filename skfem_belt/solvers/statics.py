@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .newton import NewtonSettings, SolverError, newton
+from .newton import NewtonResult, NewtonSettings, SolverError, newton
 
 
 @dataclass
@@ -59,24 +59,30 @@ def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_s
     force_scale = model.force_scale
     step = 1.0 / load_steps
     conditions = model.conditions(v0=v0, speed=speed)
-    load, previous = 0.0, None
+    load, previous, singular = 0.0, None, None
     while load < 1.0 - 1e-12:
         target = load + step
         target = 1.0 if target > 1.0 - 1e-9 * step else target
         guess = q if previous is None else q + (q - previous[1]) * (target - load) / (load - previous[0])
+        problem = model.steady(conditions.replace(load=target))
         try:
-            problem = model.steady(conditions.replace(load=target))
             result = newton(problem.equations, guess, settings, scale, force_scale,
                             branches=problem.branches)
         except SolverError as err:
-            raise SolverError(f"static solve stopped at load factor {target:.6g}: {err}; "
-                              f"last converged load factor {load:.6g}", last=path) from None
+            if len(path.states) == 1:      # singular from the start: a structure not held
+                raise SolverError(f"static solve stopped at load factor {target:.6g}: {err}; "
+                                  f"last converged load factor {load:.6g}", last=path) from None
+            # singular at an iterate of a later step (a belt that Newton lifted off every
+            # pulley floats): a shorter step starts closer
+            result = NewtonResult(guess, False, 0, np.inf, str(err))
+            singular = singular or f"at load factor {target:.6g}: {err}"
         if not result.converged:
             step *= 0.5
             if step < min_step:
+                also = f"; on the way the tangent was singular {singular}" if singular else ""
                 raise SolverError(f"static solve failed at load factor {target:.6g} "
-                                  f"({result.reason}); last converged load factor {load:.6g}",
-                                  last=path)
+                                  f"({result.reason}); last converged load factor {load:.6g}"
+                                  f"{also}", last=path)
             continue
         previous = (load, q)
         load, q = target, result.x
@@ -88,3 +94,4 @@ def solve_static(model, load_steps=10, q0=None, settings=NewtonSettings(), min_s
         if result.iterations <= 3:
             step = min(2.0 * step, 1.0 / load_steps)
     return path
+

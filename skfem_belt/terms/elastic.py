@@ -45,12 +45,16 @@ class Elastica(Term):
         self.kernel = ElasticKernel(model.tables, model.section, self.K0)
         self._no_elements = np.zeros((model.mesh.n_elements, 8, 8))
 
-    def curvature_factor(self, t):
-        """How much of the reference curvature K0 is in force at time t."""
+    def curvature_factor(self, t, load=1.0):
+        """How much of the reference curvature K0 is in force at time t.  A steady evaluation
+        (t None) releases it with the load factor: 1 - load, so that static load stepping
+        starts from the stress-free wrapped configuration (in equilibrium at load 0) and ends
+        released; a released belt at load 0, free to spring off its pulleys, would leave
+        Newton without a start."""
         if self.K0_release is None:
             return 1.0
         if t is None:
-            return 0.0
+            return 1.0 - load
         t0, t1 = self.K0_release
         return float(np.clip((t1 - t) / (t1 - t0), 0.0, 1.0))
 
@@ -59,13 +63,13 @@ class Elastica(Term):
         K0 = self.K0_function(x) if callable(self.K0_function) else self.K0_function
         return K0 * self.curvature_factor(t)
 
-    def _K0_at(self, t):
-        factor = self.curvature_factor(t)
+    def _K0_at(self, t, load=1.0):
+        factor = self.curvature_factor(t, load)
         return self.K0 if factor == 1.0 else factor * self.K0
 
     def add(self, model, s, acc):
         q = s.q[:model.n_belt]
-        fe, Ke = self.element_arrays(model, q, acc.jacobian, s.t)
+        fe, Ke = self.element_arrays(model, q, acc.jacobian, s.t, s.load)
         data, c = acc.target("K")
         jac = acc.jacobian and Ke is not None
         scatter_elements(model.tables.element_dofs, np.ascontiguousarray(fe), acc.residual,
@@ -73,9 +77,9 @@ class Elastica(Term):
                          np.ascontiguousarray(Ke) if jac else self._no_elements,
                          data if jac else self._no_elements[0, 0], c, jac)
 
-    def element_arrays(self, model, q, jacobian, t=None):
+    def element_arrays(self, model, q, jacobian, t=None, load=1.0):
         """Element forces (nel, 8) and tangents (nel, 8, 8) or None at belt DOFs q."""
-        K0 = self._K0_at(t)
+        K0 = self._K0_at(t, load)
         if self.assembly == "fast":
             return self.kernel.force_and_tangent(q, jacobian, K0)
         basis = model.mesh.basis

@@ -1,0 +1,605 @@
+"""The hard-case suite of issue 9: scenes where a solver may give a wrong answer silently.
+
+Every case is data (``CASES``): a scene (a file in ``benchmarks/hard/`` or an example), one or
+more variants of it as ``--set``-style overrides (a key naming a whole table, ``"analysis"`` or
+``"mesh"``, replaces that table), the warnings that are due, and a check of the outcome against
+an answer known independently of the run: a closed form (the moving string's critical speed and
+modes, speed ratios (r + H/2) of the pulleys up to creep), a balance law (a steady drive's
+torque balance: the belt's torque on the loaded pulley equals the load), a refined or otherwise
+independent run (a shorter step, a finer mesh, the converged reference of
+benchmarks/belt_drive.py, the stationary analysis against a long dynamic run).  The first
+variant is the case; the others are its references.  A case also names the warnings that are
+due (a near-critical speed, an initial penetration) and those that would be false alarms.
+
+Verdicts (strict):
+- right: every run finished, the check holds, and every warning that is due was given;
+- stopped: the run stopped, or the scene was refused, with a one-line message (exit 1 or 2):
+  as required where the case has no answer (gross slip), where a case accepts a named stop
+  (the critical speed reached, dt > t_end refused), a failure of the package elsewhere;
+- wrong: a run finished but its numbers disagree with the known answer, a due warning is
+  missing, or it raised something other than a clean stop (a traceback).
+
+Run:  python benchmarks/hard.py [--only SUBSTRING ...] [--out DIR] [--list]
+Writes DIR/hard.md and DIR/hard.json (DIR defaults to benchmarks/reports).  A full run takes
+about 15 minutes on two cores, 5 of them for the 60 s run.
+"""
+import os
+
+# One BLAS thread, as the other benchmarks: the machine is shared.
+for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_name, "1")
+
+import argparse  # noqa: E402
+import csv  # noqa: E402
+import json  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+import tomllib  # noqa: E402
+from dataclasses import dataclass  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import skfem_belt as sb  # noqa: E402
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+SCENES = HERE / "hard"
+PAPER = ROOT / "examples" / "paper_belt_drive_ale.toml"
+REFERENCE = HERE / "reports" / "belt_drive_reference_transport_finer_dt0.0001.csv"
+
+# The moving span: N = EA eps, its critical speed in the mesh's reference coordinates
+_SPAN = tomllib.loads((SCENES / "moving_span.toml").read_text())
+SPAN_LENGTH = _SPAN["path"]["end"][0] - _SPAN["path"]["start"][0]                 # m
+SPAN_EPS = _SPAN["support"][1]["displacement"][0] / SPAN_LENGTH
+SPAN_TENSION = _SPAN["belt"]["EA"] * SPAN_EPS                                    # N
+SPAN_CRITICAL = np.sqrt(SPAN_TENSION / ((1 + SPAN_EPS) * _SPAN["belt"]["rhoA"]))  # m/s
+# The paper's belt and drive
+THICKNESS = 0.01                  # m
+DRIVER_OMEGA = 12.0               # rad/s at full speed
+OMEGA_TARGET = 0.06               # rad/s: benchmarks/belt_drive.py's accuracy target
+CREEP = 0.01                      # a speed ratio may differ from the geometric one by creep
+BALANCE = 1e-3                    # relative: torque balance of a solved steady drive
+
+PAPER_FINER = {"contact_size": 0.005, "span_size": 0.025}   # belt_drive.py's reference mesh
+FINER_STATIC = ("refined: a mesh twice as fine (half the wrap and span sizes), mean axial "
+                "force within 1 %")
+
+STATIONARY = {"analysis": {"kind": "stationary"}}
+STATIC = {"analysis": {"kind": "static"}}
+NEAR_CRITICAL = "critical speed"  # the warning of diagnostics.near_critical_speed
+PENETRATION = "inside a pulley"
+OVERSIZED = "time step too long"
+
+
+@dataclass
+class Outcome:
+    """One run: its summary (None if it raised before writing one), the message of a stop,
+    whether that stop was clean, the wall time and the csv tables it wrote."""
+    summary: dict
+    message: str
+    clean: bool
+    wall: float
+    tables: dict
+
+    @property
+    def finished(self):
+        return self.message is None
+
+    @property
+    def warnings(self):
+        return (self.summary or {}).get("warnings", [])
+
+    def column(self, table, name):
+        return np.array([float(row[name]) for row in self.tables[table]])
+
+    def pulley(self, name, what):
+        return self.summary["pulleys"][name][what]
+
+
+@dataclass
+class Case:
+    name: str
+    group: str                        # the issue's heading
+    scene: Path
+    variants: list                    # override dicts; [0] is the case, the rest references
+    check: object                     # (outcomes) -> (holds, what was measured)
+    known: str                        # how "right" is known
+    due: tuple = ()                   # substrings of warnings that must be given
+    stop: str = None                  # the case has no answer: the stop message must say this
+    may_stop: str = None              # a stop saying this is as acceptable as the answer
+    undue: tuple = ()                 # substrings of warnings that would be false alarms
+    ci: bool = False                  # fast enough for tests/test_hard_cases.py
+
+    @property
+    def analysis(self):
+        table = self.variants[0].get("analysis") or tomllib.loads(
+            self.scene.read_text()).get("analysis", {})
+        return table.get("kind", "static")
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(row for row in f if not row.startswith("#")))
+
+
+def scene_of(path, overrides):
+    data = tomllib.loads(path.read_text())
+    for key, value in overrides.items():      # whole tables first: keys inside them follow
+        if "." not in key:
+            data[key] = value
+    return sb.Scene.from_dict(data, source=path,
+                              overrides=[(k, v) for k, v in overrides.items() if "." in k])
+
+
+def run_one(path, overrides, workdir):
+    out = Path(tempfile.mkdtemp(dir=workdir))
+    start = time.perf_counter()
+    try:
+        result, message, clean = sb.run(scene_of(path, overrides), out=out), None, True
+    except sb.AnalysisFailed as err:
+        result, message, clean = err.result, str(err), "\n" not in str(err)
+    except (sb.SceneError, sb.SolverError) as err:
+        result, message, clean = None, str(err), "\n" not in str(err)
+    except Exception as err:                  # noqa: BLE001 - a traceback is a verdict
+        result, message, clean = None, f"{type(err).__name__}: {err}", False
+    wall = time.perf_counter() - start
+    tables = {name: read_csv(out / f"{name}.csv") for name in ("history", "profile", "modes")
+              if (out / f"{name}.csv").exists()}
+    return Outcome(result.summary if result is not None else None, message, clean, wall, tables)
+
+
+def run_case(case, workdir):
+    return [run_one(case.scene, overrides, workdir) for overrides in case.variants]
+
+
+def label(overrides):
+    """The overrides that tell a variant apart (whole tables other than [mesh] are common)."""
+    return ", ".join(f"{k} = {v}" for k, v in overrides.items() if "." in k or k == "mesh")
+
+
+def verdict_of(case, outcomes):
+    """(verdict, as the issue requires, what was measured)."""
+    main = outcomes[0]
+    if not all(o.clean for o in outcomes):
+        bad = next(o for o in outcomes if not o.clean)
+        return "wrong", False, f"not a clean stop: {bad.message}"
+    if case.stop is not None:
+        if main.finished:
+            return "wrong", False, "finished although the case has no answer"
+        said = case.stop in main.message
+        return ("stopped" if said else "wrong"), said, main.message
+    if not main.finished:
+        accepted = case.may_stop is not None and case.may_stop in main.message
+        return "stopped", accepted, main.message
+    failed = [(overrides, o.message) for overrides, o in zip(case.variants, outcomes)
+              if not o.finished]
+    if failed:
+        return "stopped", False, "; ".join(f"with {label(overrides)}: {message}"
+                                           for overrides, message in failed)
+    holds, measured = case.check(outcomes)
+    missing = [w for w in case.due if not any(w in given for given in main.warnings)]
+    if missing:
+        measured += "; missing warning: " + ", ".join(f'"{w}"' for w in missing)
+    false_alarms = [w for w in case.undue if any(w in given for given in main.warnings)]
+    if false_alarms:
+        measured += "; false alarm: " + ", ".join(f'"{w}"' for w in false_alarms)
+    right = holds and not missing
+    return ("right" if right else "wrong"), right and not false_alarms, measured
+
+
+# ---- checks: each returns (holds, measured) -------------------------------------------------
+
+def straight_span(outcomes):
+    profile = outcomes[0].tables["profile"]
+    sag = np.max(np.abs([float(r["ry"]) for r in profile]))
+    force = np.mean([float(r["axial_force"]) for r in profile])
+    return (sag < 1e-8 and abs(force - SPAN_TENSION) < 1e-6 * SPAN_TENSION,
+            f"max |ry| = {sag:.2g} m, N = {force:.8g} N (exact 0, {SPAN_TENSION:g})")
+
+
+def string_modes(v0):
+    """The pinned moving string's omega_n = n pi |c^2 - v0^2| / (c L), no growth."""
+    def check(outcomes):
+        rows = outcomes[0].tables["modes"]
+        omega = np.sort(np.abs([float(r["omega"]) for r in rows]))
+        growth = max(abs(float(r["growth"])) for r in rows)
+        exact = (np.arange(1, len(omega) + 1) * np.pi * abs(SPAN_CRITICAL ** 2 - v0 ** 2)
+                 / (SPAN_CRITICAL * SPAN_LENGTH))
+        error = np.max(np.abs(omega - exact) / exact)
+        return (error < 1e-3 and growth < 1e-6 * exact[0],
+                f"omega = {', '.join(f'{w:.5g}' for w in omega)} rad/s, max rel. error "
+                f"{error:.2g} against {', '.join(f'{w:.5g}' for w in exact)}; max |growth| "
+                f"{growth:.2g} 1/s")
+    return check
+
+
+def stays_stationary(outcomes):
+    """A dynamic run started in the stationary state stays there (it is an equilibrium)."""
+    ry = outcomes[0].column("history", "mid.ry")
+    change = np.max(np.abs(ry - ry[0]))
+    return (change <= 0.01 * abs(ry[0]),
+            f"midspan ry {ry[0]:.4g} m at the start, changes by up to {change:.2g} m "
+            f"({change / abs(ry[0]):.1%})")
+
+
+def steady_drive(ratios, load=0.0):
+    """A stationary drive: the free pulleys ({name: ratio}) turn at the geometric ratio up to
+    creep, and the belt's torque on the driven pulley carries its load."""
+    def check(outcomes):
+        main = outcomes[0]
+        holds, measured = True, []
+        for name, ratio in ratios.items():
+            omega, expected = main.pulley(name, "omega"), ratio * DRIVER_OMEGA
+            slip = 1 - omega / expected
+            holds &= 0 <= slip < CREEP
+            measured.append(f"{name} omega {omega:.5g} rad/s ({slip:.2%} below {expected:.5g})")
+        torque = main.pulley("driven", "torque")
+        holds &= abs(torque - load) / max(load, 1.0) < BALANCE
+        measured.append(f"driven torque {torque:.4g} N m against the load {load:g} N m")
+        return holds, "; ".join(measured)
+    return check
+
+
+def late_mean(outcome, column, since):
+    t = outcome.column("history", "t")
+    return float(np.mean(outcome.column("history", column)[t >= since]))
+
+
+def follows_ratios(ratios):
+    """A dynamic drive: late in the run the free pulleys ({name: ratio}) turn at the
+    geometric ratio up to creep."""
+    def check(outcomes):
+        holds, measured = True, []
+        for name, ratio in ratios.items():
+            omega = late_mean(outcomes[0], f"{name}.omega", 0.8)
+            expected = ratio * DRIVER_OMEGA
+            slip = 1 - omega / expected
+            holds &= abs(slip) < CREEP
+            measured.append(f"{name} omega {omega:.5g} rad/s over 0.8-1 s ({slip:.2%} below "
+                            f"{expected:.5g})")
+        return holds, "; ".join(measured)
+    return check
+
+
+def mean_axial_force(outcome):
+    x = outcome.column("profile", "x")
+    force = outcome.column("profile", "axial_force")
+    return float(np.trapezoid(force, x) / (x[-1] - x[0])), float(force.max())
+
+
+def same_tension(outcomes):
+    """A static belt against its reference on a finer mesh: the mean axial force within 1 %
+    (the largest, at a wrap's entry, is a local peak that converges slowly; it is shown)."""
+    (mean, peak), (mean_ref, peak_ref) = (mean_axial_force(o) for o in outcomes)
+    error = abs(mean - mean_ref) / abs(mean_ref)
+    return (error < 0.01 and mean > 0,
+            f"axial force mean {mean:.5g} N ({error:.2g} from the finer mesh's {mean_ref:.5g}), "
+            f"max {peak:.5g} N (finer {peak_ref:.5g})")
+
+
+def same_as_reference(column, tolerance, until=None):
+    """The case against its second variant (the reference), max |difference| over time."""
+    def check(outcomes):
+        case, reference = outcomes
+        t = case.column("history", "t")
+        keep = t <= (until or t[-1])
+        value = np.interp(t[keep], reference.column("history", "t"),
+                          reference.column("history", column))
+        error = float(np.max(np.abs(case.column("history", column)[keep] - value)))
+        return error <= tolerance, f"max |{column} - reference| = {error:.3g}"
+    return check
+
+
+def steady_matches(quantity, relative):
+    """Steady case against its reference variant: a pulley value and the torque balance."""
+    def check(outcomes):
+        case, reference = outcomes
+        a, b = case.pulley("driven", quantity), reference.pulley("driven", quantity)
+        return (abs(a - b) <= relative * abs(b),
+                f"driven {quantity} {a:.6g} against {b:.6g} ({abs(a - b) / abs(b):.2g})")
+    return check
+
+
+def near_reference_omega(outcomes):
+    """Against the converged reference of benchmarks/belt_drive.py (0.0001 s, 158 elements):
+    within the target, or a warning that the steps are too long."""
+    main = outcomes[0]
+    reference = read_csv(REFERENCE)
+    t = main.column("history", "t")
+    value = np.interp(t, [float(r["t"]) for r in reference],
+                      [float(r["driven.omega"]) for r in reference])
+    error = float(np.max(np.abs(main.column("history", "driven.omega") - value)))
+    warned = any(OVERSIZED in w for w in main.warnings)
+    return (error <= OMEGA_TARGET or warned,
+            f"max |omega - reference| = {error:.3g} rad/s "
+            f"({'warned' if warned else 'no warning'}), time_error_max "
+            f"{main.summary.get('time_error_max', 'absent')}")
+
+
+def falls_behind(outcomes):
+    omega = outcomes[0].column("history", "driven.omega")
+    return (omega[-1] < 0.5 * DRIVER_OMEGA,
+            f"driven omega {omega[-1]:.4g} rad/s at the end (driver {DRIVER_OMEGA:g})")
+
+
+def lifts_off_and_lands(outcomes):
+    """Contact points drop below half their start (lift-off) and come back above it (landing),
+    and the driven omega agrees with the refined run."""
+    case = outcomes[0]
+    points = case.column("history", "contact_points")
+    low = int(np.argmin(points))
+    landed = points[low:].max()
+    holds, measured = same_as_reference("driven.omega", OMEGA_TARGET)(outcomes)
+    return (holds and points[low] < 0.5 * points[0] and landed >= 0.5 * points[0],
+            f"contact points {points[0]:.0f} -> {points[low]:.0f} -> {landed:.0f}; {measured}")
+
+
+def steady_long_run(outcomes):
+    """From 10 s on the driven omega stays at the stationary analysis's, the drift small."""
+    run, steady = outcomes
+    t = run.column("history", "t")
+    late = t >= 10.0
+    omega = run.column("history", "driven.omega")[late]
+    drift = np.max(np.abs(run.column("history", "tangential_displacement")[late]))
+    expected = steady.pulley("driven", "omega")
+    error = float(np.max(np.abs(omega - expected)))
+    return (error <= OMEGA_TARGET and drift < 1e-3,
+            f"driven omega {omega.min():.5g}-{omega.max():.5g} rad/s from 10 s, stationary "
+            f"{expected:.5g} (max difference {error:.3g}); drift up to {1e3 * drift:.3g} mm")
+
+
+def same_late_mean(column, relative):
+    def check(outcomes):
+        case, reference = (late_mean(o, column, 0.8) for o in outcomes)
+        error = abs(case - reference) / abs(reference)
+        return (error < relative, f"{column} {case:.5g} over 0.8-1 s, refined {reference:.5g} "
+                f"({error:.2%})")
+    return check
+
+
+def monotone_sweep(loads):
+    """Every load converges, balances, and the driven omega falls with the load."""
+    def check(outcomes):
+        omega = [o.pulley("driven", "omega") for o in outcomes]
+        torque = [o.pulley("driven", "torque") for o in outcomes]
+        imbalance = max(abs(t - m) / max(m, 1.0) for t, m in zip(torque, loads))
+        falls = all(b < a for a, b in zip(omega, omega[1:]))
+        return (falls and imbalance < BALANCE,
+                f"driven omega {', '.join(f'{w:.5g}' for w in omega)} rad/s at loads "
+                f"{', '.join(f'{m:g}' for m in loads)} N m; worst torque imbalance "
+                f"{imbalance:.2g}")
+    return check
+
+
+def finished(outcomes):
+    return True, "finished"
+
+
+# ---- the cases ------------------------------------------------------------------------------
+
+def span_cases():
+    span = SCENES / "moving_span.toml"
+    out = []
+    for fraction in (0.95, 0.99, 1.01):
+        v0 = fraction * SPAN_CRITICAL
+        label = f"near-critical {fraction:g} c"
+        out += [
+            Case(f"{label}: stationary", "near-critical speed", span,
+                 [{"transport.v0": v0}], straight_span,
+                 "closed form: the straight string, N = EA eps = 10 N", (NEAR_CRITICAL,),
+                 may_stop="critical transport speed" if fraction > 1 else None, ci=True),
+            Case(f"{label}: modes", "near-critical speed", span,
+                 [{"transport.v0": v0, "analysis": {"kind": "modes", "modes": 4,
+                                                    "v0_values": [v0], "tolerance": 1e-12}}],
+                 string_modes(v0), "closed form: omega_n = n pi |c^2 - v0^2| / (c L)",
+                 (NEAR_CRITICAL,), ci=True),
+            Case(f"{label}: dynamic", "near-critical speed", span,
+                 [{"transport.v0": v0, "gravity": {"g": [0.0, -0.01]},
+                   "analysis": {"kind": "dynamic", "initial": "stationary", "t_end": 1.0,
+                                "dt": 0.005, "tolerance": 1e-12}}],
+                 stays_stationary, "the stationary state (g = 0.01 m/s^2) is an equilibrium: "
+                 "the run from it stays within 1 % of its sag", (NEAR_CRITICAL,),
+                 undue=(OVERSIZED,), ci=True),
+        ]
+    return out
+
+
+def paper_stationary(load, **overrides):
+    return {**STATIONARY, "pulley.driven.load_torque": load, **overrides}
+
+
+# N m: up to the capstan limit, about 8.4 N m with or without gravity (the slip message at
+# 100 N m)
+SWEEP_LOADS = (0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
+
+
+def cases():
+    short = {"analysis.t_end": 0.6}
+    out = span_cases()
+    for c_c in (1e9, 1e10):
+        out += [
+            Case(f"stiff contact c_c = {c_c:g}: stationary", "stiff contact", PAPER,
+                 [paper_stationary(2.0, **{"contact.c_c": c_c}), paper_stationary(2.0)],
+                 steady_matches("omega", 2e-3),
+                 "refined: c_c = 1e8 (penetration 10x larger) within 0.2 % of the driven omega",
+                 ci=True),
+            Case(f"stiff contact c_c = {c_c:g}: dynamic", "stiff contact", PAPER,
+                 [{"contact.c_c": c_c, **short},
+                  {"contact.c_c": c_c, "analysis.dt": 1.25e-3, **short}],
+                 same_as_reference("driven.omega", OMEGA_TARGET),
+                 "refined: half the step, driven omega within 0.06 rad/s over 0-0.6 s"),
+        ]
+    out += [
+        Case("gross slip mu = 0.3, 10 N m: stationary", "gross slip", PAPER,
+             [paper_stationary(10.0, **{"contact.mu": 0.3})], None,
+             "capstan limit (about 3.9 N m) below the load: no steady state",
+             stop="exceeds what friction transmits", ci=True),
+        Case("gross slip mu = 0.3, 10 N m: dynamic", "gross slip", PAPER,
+             [{"contact.mu": 0.3, "pulley.driven.load_torque":
+               {"times": [0.05, 0.6], "values": [0.0, 10.0]}}], falls_behind,
+             "above the capstan limit the driven pulley must fall behind the driver", ci=True),
+        Case("slack belt lifts off and lands", "slack belt", PAPER,
+             [{"pulley.driver.shift": [0.005, 0.0], **short},
+              {"pulley.driver.shift": [0.005, 0.0], "analysis.dt": 6.25e-4, **short}],
+             lifts_off_and_lands, "refined: a quarter of the step, driven omega within 0.06 "
+             "rad/s; contact points drop below half and recover above it"),
+    ]
+    penetration = SCENES / "initial_penetration.toml"
+    out += [
+        Case("initial penetration 4 mm: static", "initial penetration", penetration,
+             [STATIC], finished, "the warning is due (4 mm of 10 mm thickness)",
+             (PENETRATION,), ci=True),
+        Case("initial penetration 4 mm: dynamic", "initial penetration", penetration,
+             [{}], finished, "the warning is due (4 mm of 10 mm thickness)",
+             (PENETRATION,), ci=True),
+    ]
+    for dt in (0.005, 0.01, 0.02, 0.05, 2.0):
+        out.append(Case(f"large step dt = {1e3 * dt:g} ms", "large steps", PAPER,
+                        [{"analysis.dt": dt, "analysis.output_every": 1000}],
+                        near_reference_omega,
+                        "refined: belt_drive.py's converged reference (0.1 ms, 158 elements); "
+                        "right = within 0.06 rad/s or warned", may_stop="must be <= t_end",
+                        ci=dt != 0.02))
+    out.append(Case("large step dt = 50 ms, time_tolerance = 1e-4", "large steps", PAPER,
+                    [{"analysis.dt": 0.05, "analysis.time_tolerance": 1e-4,
+                      "analysis.output_every": 1000}], near_reference_omega,
+                    "refined: belt_drive.py's converged reference; the step control must "
+                    "reach 0.06 rad/s"))
+    out.append(Case("long run 60 s", "long run", PAPER,
+                    [{"analysis.t_end": 60.0, "analysis.output_every": 100000,
+                      "analysis.history_every": 20}, paper_stationary(0.0)],
+                    steady_long_run, "stationary analysis of the same drive (no load): the "
+                    "driven omega from 10 to 60 s within 0.06 rad/s, drift under 1 mm"))
+    unequal = (0.05 + THICKNESS / 2) / (0.25 + THICKNESS / 2)
+    for scene, ratios, fine, label in (
+            (SCENES / "three_pulleys.toml", {"driven": 1.0},
+             {"contact_size": 0.005, "span_size": 0.025}, "small idler r = 0.03 m, 3 pulleys"),
+            (SCENES / "unequal_pulleys.toml", {"driven": unequal},
+             {"contact_size": 0.005, "span_size": 0.025}, "unequal pulleys 1:5"),
+            (SCENES / "short_spans.toml", {"driven": 1.0},
+             {"contact_size": 0.005, "span_size": 0.01}, "short spans 0.23 m")):
+        known = "closed form: speed ratios " + ", ".join(f"{k} {v:.5g}" for k, v in
+                                                          ratios.items()) + " up to 1 % creep"
+        out += [
+            Case(f"{label}: static", "extreme geometry", scene,
+                 [STATIC, {**STATIC, "mesh": fine}], same_tension, FINER_STATIC, ci=True),
+            Case(f"{label}: stationary", "extreme geometry", scene, [STATIONARY],
+                 steady_drive(ratios), known + "; torque balance", ci=True),
+            Case(f"{label}: dynamic", "extreme geometry", scene, [{}], follows_ratios(ratios),
+                 known + " over 0.8-1 s"),
+        ]
+    # The belt (bending length sqrt(EI / N) = 12 mm) does not conform to the idler: its
+    # curvature there peaks at about 15.6 1/m, not 1 / (r + H/2) = 28.6 1/m, so the idler
+    # turns with the inner surface's speed v (1 - kappa H/2) / r, some 7 % faster than the
+    # (r + H/2) ratio says: a mesh twice as fine is the reference.
+    out.append(Case("small idler r = 0.03 m, 3 pulleys: dynamic, idler speed",
+                    "extreme geometry", SCENES / "three_pulleys.toml",
+                    [{}, {"mesh": {"contact_size": 0.0025, "span_size": 0.025}}],
+                    same_late_mean("idler.omega", CREEP),
+                    "refined: wrap elements half as long, idler omega over 0.8-1 s within 1 % "
+                    "(the belt does not conform to the idler: no closed form)"))
+    huge = {"mesh": {"elements": 10000}}
+    out += [
+        Case("10^4 elements: static", "10^4 elements", PAPER,
+             [{**STATIC, **huge}, {**STATIC, "mesh": PAPER_FINER}], same_tension, FINER_STATIC),
+        Case("10^4 elements: stationary", "10^4 elements", PAPER,
+             [paper_stationary(2.0, **huge), paper_stationary(2.0)],
+             steady_matches("omega", 2e-3), "refined: the paper mesh's driven omega within "
+             "0.2 % (torque balance is the load either way)"),
+        Case("10^4 elements: dynamic 0.1 s", "10^4 elements", PAPER,
+             [{"analysis.t_end": 0.1, **huge}, {"analysis.t_end": 0.1}],
+             same_as_reference("driven.omega", OMEGA_TARGET),
+             "the paper mesh: driven omega within 0.06 rad/s over 0-0.1 s"),
+    ]
+    for friction in ("vector", "tangential"):
+        for g, gravity in (([0.0, -9.81], "gravity"), ([0.0, 0.0], "no gravity")):
+            out.append(Case(
+                f"load sweep 0-{SWEEP_LOADS[-1]:g} N m, {friction}, {gravity}",
+                "stationary load sweep", PAPER,
+                [paper_stationary(m, **{"contact.friction": friction, "gravity": {"g": g}})
+                 for m in SWEEP_LOADS], monotone_sweep(SWEEP_LOADS),
+                "balance law: torque on the driven pulley = load; omega falls with the load",
+                ci=True))
+    return out
+
+
+CASES = cases()
+
+
+# ---- the report -----------------------------------------------------------------------------
+
+def log(message):
+    print(f"[{time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
+
+
+def measure(selected, workdir):
+    rows = []
+    for case in selected:
+        log(f"{case.name} ...")
+        outcomes = run_case(case, workdir)
+        verdict, required, measured = verdict_of(case, outcomes)
+        rows.append(dict(case=case.name, group=case.group, analysis=case.analysis,
+                         verdict=verdict, required=required, known=case.known,
+                         measured=measured, wall_s=sum(o.wall for o in outcomes),
+                         warnings=outcomes[0].warnings))
+        log(f"  {verdict} ({rows[-1]['wall_s']:.1f} s): {measured}; warnings: "
+            f"{rows[-1]['warnings'] or 'none'}")
+    return rows
+
+
+def cell(text):
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def short(warning, length=90):
+    """A warning cut for the table (the paragraphs below it quote them whole)."""
+    return warning if len(warning) <= length else warning[:length] + " ..."
+
+
+def report(rows):
+    lines = ["# Hard cases (issue 9)", "",
+             "Generated by `python benchmarks/hard.py`; the cases and how each answer is known "
+             "are in its docstring and `CASES`.  Verdict: **right** (the known answer, and every "
+             "due warning), **stopped** (a one-line message, exit 1: required only where the "
+             "case has no answer), **wrong** (numbers off, a due warning missing, or a "
+             "traceback).  \"as required\" says whether the outcome is what issue 9 asks for.",
+             "", f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average "
+             f"{os.getloadavg()[0]:.1f} at the end.", "",
+             "| case | analysis | verdict | as required | how known | measured | wall [s] | "
+             "warnings |", "| --- | --- | --- | --- | --- | --- | ---: | --- |"]
+    for r in rows:
+        lines.append(f"| {cell(r['case'])} | {r['analysis']} | {r['verdict']} | "
+                     f"{'yes' if r['required'] else '**no**'} | {cell(r['known'])} | "
+                     f"{cell(r['measured'])} | {r['wall_s']:.1f} | "
+                     f"{cell('; '.join(short(w) for w in r['warnings'])) or '-'} |")
+    failing = [r for r in rows if not r["required"]]
+    lines += ["", "## Cases not as required", ""]
+    lines += [f"**{r['case']}** ({r['analysis']}, {r['verdict']}): {r['measured']}"
+              + (f"  Warnings: {'; '.join(r['warnings'])}." if r["warnings"] else
+                 "  No warnings.") + "\n" for r in failing] or ["None."]
+    return "\n".join(lines) + "\n"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--only", nargs="*", default=(),
+                        help="run only cases whose name contains one of these")
+    parser.add_argument("--out", type=Path, default=HERE / "reports")
+    parser.add_argument("--list", action="store_true", help="list the cases and stop")
+    args = parser.parse_args()
+    selected = [c for c in CASES if not args.only or any(s in c.name for s in args.only)]
+    if args.list:
+        print("\n".join(f"{c.name} [{c.analysis}]{' (ci)' if c.ci else ''}" for c in selected))
+        return
+    with tempfile.TemporaryDirectory() as workdir:
+        rows = measure(selected, workdir)
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "hard.md").write_text(report(rows))
+    (args.out / "hard.json").write_text(json.dumps(rows, indent=1))
+    log(f"wrote {args.out / 'hard.md'}")
+
+
+if __name__ == "__main__":
+    main()

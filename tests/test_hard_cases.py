@@ -1,0 +1,71 @@
+"""The hard cases of issue 9 that fit in CI time (benchmarks/hard.py, the cases marked ci).
+
+Each test runs its case through the benchmark's own runner and verdict, so the test and the
+report cannot disagree.  What holds today is asserted:
+- most cases come out as issue 9 requires (right, or the required clear stop);
+- ``STOPS_TODAY``: a steady state exists but the run stops with a one-line message; the test
+  holds it to a clear stop (or better), never a silent wrong answer;
+- ``WRONG_TODAY``: wrong (or a false alarm) today, marked xfail(strict): fixing the package
+  makes the test pass, and strict makes that visible so the mark is removed.
+"""
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+import hard  # noqa: E402
+
+STOPS_TODAY = {
+    "stiff contact c_c = 1e+09: stationary":
+        "no drift-free steady state (no convergence in 25 Newton iterations)",
+    "stiff contact c_c = 1e+10: stationary":
+        "its static start fails at load factor 0.31",
+    "load sweep 0-8 N m, vector, gravity": "vector law fails at 5 and 7 N m",
+    "load sweep 0-8 N m, vector, no gravity": "vector law fails at 2 N m",
+}
+
+CRITICAL = ("issue 9: near_critical_speed (diagnostics.py) compares v0 with sqrt(N / rhoA); in "
+            "the mesh's reference coordinates the critical speed is sqrt(N / ((1 + eps) rhoA)), "
+            "so 0.95 c warns only from 0.9505 c")
+MODES = "issue 9: the modes analysis gives no near-critical speed warning"
+FALSE_ALARM = ("issue 9: OversizedSteps warns 'time step too long' on a run that stays at rest "
+               "(an error of 1e-14 m against a displacement range of 1e-15 m: no absolute floor)")
+WRONG_TODAY = {
+    "near-critical 0.95 c: stationary": CRITICAL,
+    "near-critical 0.95 c: dynamic": CRITICAL,
+    "near-critical 0.95 c: modes": MODES,
+    "near-critical 0.99 c: modes": MODES,
+    "near-critical 1.01 c: modes": MODES,
+    "near-critical 0.99 c: dynamic": FALSE_ALARM,
+    "near-critical 1.01 c: dynamic": FALSE_ALARM,
+    "large step dt = 5 ms":
+        "issue 9: driven omega 0.062 rad/s off the converged reference (target 0.06) and no "
+        "'time step too long' warning (solvers/oversized_steps.py: the median error estimate "
+        "stays under its 1 % threshold)",
+    "small idler r = 0.03 m, 3 pulleys: stationary":
+        "issue 9: ValueError in solvers/linear.py (_Factors: inner_scale[:, None] * "
+        "border_scale, shapes (304,3) (304,2)) with two free pulleys",
+}
+
+CI_CASES = [case for case in hard.CASES if case.ci]
+
+
+def marks(case):
+    if case.name in WRONG_TODAY:
+        return [pytest.mark.xfail(strict=True, reason=WRONG_TODAY[case.name])]
+    return []
+
+
+def test_every_listed_case_exists():
+    names = {case.name for case in CI_CASES}
+    assert set(STOPS_TODAY) <= names and set(WRONG_TODAY) <= names
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, id=c.name, marks=marks(c)) for c in CI_CASES])
+def test_hard_case(case, tmp_path):
+    verdict, required, measured = hard.verdict_of(case, hard.run_case(case, tmp_path))
+    if case.name in STOPS_TODAY:
+        assert verdict in ("stopped", "right"), measured
+    else:
+        assert required, f"{verdict}: {measured}"
