@@ -122,7 +122,10 @@ def main(argv=None):
         _error(str(err))
         return 2
     except RunInterrupted as err:
-        _error(f"{err}; the state so far is in {err.result.out} (continue with --resume)")
+        if err.result.kind == "dynamic":
+            _error(f"{err}; the state so far is in {err.result.out} (continue with --resume)")
+        else:
+            _error(f"{err}; {err.result.summary['error']} ({err.result.out}/summary.json)")
         return 130
     except AnalysisFailed as err:
         _error(f"{err} (partial results in {err.result.out})")

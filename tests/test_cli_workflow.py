@@ -226,3 +226,27 @@ def test_render_redoes_stills(tmp_path):
     done = cli("render", out)
     assert done.returncode == 0, done.stderr
     assert list((out / "render").glob("*.png"))
+
+
+def test_ctrl_c_in_a_static_solve_says_so_in_the_summary(tmp_path):
+    """A static solve (here the paper's drive on 10^4 elements, a few seconds) stopped by
+    SIGINT: exit 130, one line, summary.json with "interrupted": true and nothing else
+    pretending to be a result."""
+    out = tmp_path / "stopped"
+    scene = ROOT / "tests" / "data" / "belt_drive_stationary.toml"
+    process = subprocess.Popen(COMMAND + ["run", str(scene), "--out", str(out), "--quiet",
+                                          "--set", 'analysis.kind="static"',
+                                          "--set", "mesh={elements = 10000}"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not (out / ".skfem-belt").exists():        # the solve starts after the folder
+        assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
+        time.sleep(0.02)
+    time.sleep(0.5)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["converged"] is False
+    assert not (out / "state.npz").exists()

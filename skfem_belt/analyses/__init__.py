@@ -4,7 +4,7 @@ import numpy as np
 from ..build import build_model
 from ..schema import SceneError
 from .common import (AnalysisFailed, OutputFolderError, Result, RunInterrupted, check_output,
-                     output_path, prepare_output)
+                     finish, output_path, prepare_output)
 from .dynamic import check_dynamic, run_dynamic
 from .modes import run_modes
 from .static import run_static
@@ -48,7 +48,16 @@ def run(scene, out=None, progress=None, terms=(), force=False, resume=False, **m
     path = prepare_output(path, force, resume)
     if resume:
         return ANALYSES[kind](scene, model, path, progress, resume=True)
-    return ANALYSES[kind](scene, model, path, progress)
+    if kind in RESUMABLE:                 # stops cleanly after its current step by itself
+        return ANALYSES[kind](scene, model, path, progress)
+    try:
+        return ANALYSES[kind](scene, model, path, progress)
+    except KeyboardInterrupt:
+        # a static, stationary or modes solve keeps nothing worth resuming from: say so
+        summary = {"kind": kind, "converged": False, "interrupted": True,
+                   "error": "interrupted before the solve finished; no state was written",
+                   "scene": scene.data}
+        finish(path, Result(kind, False, summary, model, None, out=path))
 
 
 __all__ = ["ANALYSES", "AnalysisFailed", "OutputFolderError", "Result", "RunInterrupted", "check",

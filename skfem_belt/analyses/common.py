@@ -228,7 +228,8 @@ def finish(out, result, message=None):
     AnalysisFailed if it did not converge."""
     write_json(out / "summary.json", result.summary)
     if result.summary.get("interrupted"):
-        raise RunInterrupted(f"interrupted at t = {result.summary['t']:.6g} s", result)
+        when = f" at t = {result.summary['t']:.6g} s" if "t" in result.summary else ""
+        raise RunInterrupted(f"interrupted{when}", result)
     if not result.converged:
         raise AnalysisFailed(message or "the analysis did not converge", result)
     return result
