@@ -42,6 +42,7 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import skfem_belt as sb  # noqa: E402
+from machine import commit  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -565,8 +566,8 @@ def report(rows):
              "due warning), **stopped** (a one-line message, exit 1: required only where the "
              "case has no answer), **wrong** (numbers off, a due warning missing, or a "
              "traceback).  \"as required\" says whether the outcome is what issue 9 asks for.",
-             "", f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}, load average "
-             f"{os.getloadavg()[0]:.1f} at the end.", "",
+             "", f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on commit "
+             f"{commit()}, load average {os.getloadavg()[0]:.1f} at the end.", "",
              "| case | analysis | verdict | as required | how known | measured | wall [s] | "
              "warnings |", "| --- | --- | --- | --- | --- | --- | ---: | --- |"]
     for r in rows:

@@ -84,3 +84,24 @@ def central_differences(model, q, v, a, t, active, derivative, h):
             minus = contact_part(model, q, v - e, a, t, active)
         J[:, j] = (plus - minus) / (2.0 * h)
     return J
+
+
+def assert_contact_tangent(model, q, v, a, t, active, steps, omega_column=True):
+    """The contact's K and C against central differences of steps (h_q, h_v), with the
+    free pulley's torque row and, with ``omega_column``, its omega column (C only: the angle
+    is cyclic, nothing depends on it)."""
+    pulley = model.cyclic
+    for coefficients, h, derivative in (((1.0, 0.0, 0.0), steps[0], "q"),
+                                        ((0.0, 1.0, 0.0), steps[1], "v")):
+        J = contact_part(model, q, v, a, t, active, coefficients)
+        J_fd = central_differences(model, q, v, a, t, active, derivative, h)
+        error = np.abs(J - J_fd)
+        assert error.max() <= 1e-7 * np.abs(J_fd).max(), (derivative, error.max())
+        row, column = J_fd[pulley], J_fd[:, pulley]
+        assert np.abs(row).max() > 0.0
+        assert error[pulley].max() <= 1e-7 * np.abs(row).max()
+        if derivative == "q":
+            assert np.abs(J[:, pulley]).max() == 0.0 and np.abs(column).max() == 0.0
+        elif omega_column:
+            assert np.abs(column).max() > 0.0
+            assert error[:, pulley].max() <= 1e-7 * np.abs(column).max()

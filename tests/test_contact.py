@@ -28,7 +28,7 @@ from skfem_belt.contact import RollContact
 from skfem_belt.pulleys import Pulley, Pulleys
 from skfem_belt.solvers.newton import newton
 
-from helpers import (central_differences, contact_part, contact_term, frozen_branches,
+from helpers import (assert_contact_tangent, contact_part, contact_term, frozen_branches,
                      pair_count)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -168,24 +168,9 @@ def test_contact_jacobian_by_central_differences(kind, law):
         counts = np.bincount(codes[near][near % P == pulley], minlength=4)
         assert np.all(counts >= 2), f"every branch on pulley {pulley}: {counts}"
     assert np.count_nonzero(natural[:pair_count(contact)]) > 20
-    pulley = model.cyclic
     for active in (natural, frozen):
-        for coefficients, h, derivative in (((1.0, 0.0, 0.0), 1e-7, "q"),
-                                            ((0.0, 1.0, 0.0), 1e-4, "v")):
-            J = contact_part(model, q, v, a, t, active, coefficients)
-            J_fd = central_differences(model, q, v, a, t, active, derivative, h)
-            error = np.abs(J - J_fd)
-            assert error.max() <= 1e-7 * np.abs(J_fd).max(), (derivative, error.max())
-            # the couplings with the free pulley: its torque row (K and C), its omega column
-            # (C only: the angle is cyclic, nothing depends on it)
-            row, column = J_fd[pulley], J_fd[:, pulley]
-            assert np.abs(row).max() > 0.0
-            assert error[pulley].max() <= 1e-7 * np.abs(row).max()
-            if derivative == "q":
-                assert np.abs(J[:, pulley]).max() == 0.0 and np.abs(column).max() == 0.0
-            elif active is frozen:
-                assert np.abs(column).max() > 0.0
-                assert error[:, pulley].max() <= 1e-7 * np.abs(column).max()
+        assert_contact_tangent(model, q, v, a, t, active, (1e-7, 1e-4),
+                               omega_column=active is frozen)
 
 
 @pytest.mark.parametrize("law", LAWS)

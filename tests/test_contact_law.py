@@ -23,7 +23,7 @@ from skfem_belt.contact_kernels import (BRANCH, FORCE_X, FORCE_Y, FRICTION, FRIC
 from skfem_belt.contact_law import contact_law, surface_point
 from skfem_belt.pulleys import Pulley, Pulleys
 
-from helpers import (central_differences, contact_part, contact_term, frozen_branches,
+from helpers import (assert_contact_tangent, contact_term, frozen_branches,
                      graded_nodes)
 
 LAWS = ["tangential", "vector"]
@@ -204,17 +204,4 @@ def test_tangent_by_central_differences(law, branches):
             pair, out = compiled(model, q + dq, v + dv, t, active)
             assert np.array_equal(pair, base[0]) and np.array_equal(out[:, BRANCH],
                                                                     base[1][:, BRANCH])
-    pulley = model.cyclic
-    for coefficients, derivative in (((1.0, 0.0, 0.0), "q"), ((0.0, 1.0, 0.0), "v")):
-        J = contact_part(model, q, v, a, t, active, coefficients)
-        J_fd = central_differences(model, q, v, a, t, active, derivative, h)
-        error = np.abs(J - J_fd)
-        assert error.max() <= 1e-7 * np.abs(J_fd).max(), (derivative, error.max())
-        row, column = J_fd[pulley], J_fd[:, pulley]
-        assert np.abs(row).max() > 0.0
-        assert error[pulley].max() <= 1e-7 * np.abs(row).max()
-        if derivative == "q":                 # the angle is cyclic: nothing depends on it
-            assert np.abs(J[:, pulley]).max() == 0.0 and np.abs(column).max() == 0.0
-        else:
-            assert np.abs(column).max() > 0.0
-            assert error[:, pulley].max() <= 1e-7 * np.abs(column).max()
+    assert_contact_tangent(model, q, v, a, t, active, (h, h))
