@@ -131,6 +131,8 @@ def test_steady_run_example_stays_in_its_stationary_state(tmp_path):
     # kinetic energy of the material flowing through at |v0 r'|: 1/2 rhoA int (v0 (1+eps))^2 dx
     assert history["kinetic_energy"][0] == pytest.approx(0.5 * RHOA * SAG_MID_SPEED**2 * L,
                                                           rel=2e-3)
+    # nothing moves: the round-off of the time-error estimate is no oversized step
+    assert json.loads((out / "summary.json").read_text())["warnings"] == []
 
     root = ET.parse(out / "belt.pvd").getroot()
     datasets = root.findall("./Collection/DataSet")

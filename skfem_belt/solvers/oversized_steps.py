@@ -35,6 +35,10 @@ class OversizedSteps:
         self.low = {label: v0[i].copy() for label, (_, i) in self.groups.items()}
         self.high = {label: v0[i].copy() for label, (_, i) in self.groups.items()}
         self.time_error_max = 0.0
+        # a range below this (1e-9 of the size of the positions) is round-off, not motion
+        self.still = {label: 1e-9 * max(float(np.max(np.abs(self.q0[i]))), 1e-300)
+                      if kind == POSITION else 0.0
+                      for label, (kind, i) in self.groups.items()}
 
     def __call__(self, step):
         if step.error is None:              # a start or a restart state, not a step
@@ -61,11 +65,12 @@ class OversizedSteps:
 
     def warnings(self):
         """One-line warnings: the groups whose typical error exceeds the fraction of their
-        range."""
+        range (a group that did not move, a steady run, has none)."""
         ranges, errors = self.ranges(), self.typical_errors()
         out = []
         for label, (kind, _) in self.groups.items():
-            if ranges[label] > 0.0 and errors[label] > self.fraction * ranges[label]:
+            moved = ranges[label] > self.still[label]
+            if moved and errors[label] > self.fraction * ranges[label]:
                 what = "rate" if kind == RATE else "displacement"
                 out.append(f"time step too long for {label}: its typical local {what} error "
                            f"{errors[label]:.3g} is {errors[label] / ranges[label]:.1%} of its "
