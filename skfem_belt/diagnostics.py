@@ -4,8 +4,10 @@ failing.
 
 - ``initial_penetration``: the belt starts inside a pulley (the contact law pushes it out
   with the penalty stiffness: a violent start, energy that is not in the scene).
-- ``near_critical_speed``: a transport speed near a span's critical speed sqrt(N / rhoA) (the
-  string's, where a tensioned moving span loses its transverse stiffness, eq 31).
+- ``near_critical_speed``: a transport speed near a span's critical speed (the string's,
+  where a tensioned moving span loses its transverse stiffness, eq 31): in the reference arc
+  length the span's transverse stiffness is N / (1 + eps) against rhoA v0^2, so
+  c = sqrt(N / ((1 + eps) rhoA)).
 - ``coarse_contact``: a pulley in contact at fewer points than resolve a pressure profile.
 - ``unresolved_contact_vibration``: with the tangential friction law nothing damps the
   penalty contact's normal vibration, omega_n = sqrt(c_c W / rhoA) (a contact point's spring
@@ -41,8 +43,8 @@ def initial_penetration(model, q_full):
 
 
 def near_critical_speed(model, q_full, v0):
-    """Spans whose transport speed is near or above sqrt(N / rhoA), N the span's mean axial
-    force (the whole belt when it has no regions)."""
+    """Spans whose transport speed is near or above sqrt(N / ((1 + eps) rhoA)), N the span's
+    mean axial force and eps = N / EA (the whole belt when it has no regions)."""
     if v0 == 0.0:
         return []
     spans = [(r.start, r.end) for r in model.regions if r.kind == "span"]
@@ -55,10 +57,10 @@ def near_critical_speed(model, q_full, v0):
                                              else x)["axial_force"]))
         if tension <= 0.0:
             continue
-        critical = np.sqrt(tension / model.section.rhoA)
-        if abs(v0) >= NEAR_CRITICAL * critical:
+        critical = np.sqrt(tension / ((1.0 + tension / model.section.EA) * model.section.rhoA))
+        if abs(v0) / critical >= NEAR_CRITICAL - 1e-9:          # 0.95 c itself is near
             out.append(f"the transport speed {abs(v0):.4g} m/s is {abs(v0) / critical:.3g} of "
-                       f"the critical speed {critical:.4g} m/s (sqrt(N / rhoA)) of the span "
+                       f"the critical speed {critical:.4g} m/s (sqrt(N / ((1 + eps) rhoA))) of the span "
                        f"x = {start:.4g}-{end:.4g} m (N = {tension:.4g} N): the span's "
                        "transverse stiffness vanishes there")
     return out

@@ -921,3 +921,46 @@ def test_static_drive_on_uniform_meshes_converges(elements, tmp_path):
     tension = np.mean(model.fields(result.q, x)["axial_force"])
     assert result.summary["converged"]
     assert tension == pytest.approx(42.4, rel=0.03)
+
+
+@pytest.mark.parametrize("gravity", [True, False])
+def test_stationary_vector_drive_at_every_load_up_to_the_limit(gravity, tmp_path):
+    """eq 49 as written, 0-7 N m (the limit is about 14 N m at mu = 1.2): every load has its
+    steady state (2 N m without gravity, 5 and 7 N m with it need the load stepped up), and
+    the driven pulley slows monotonically with the load."""
+    omegas = []
+    for torque in (0.0, 1.0, 2.0, 3.0, 5.0, 7.0):
+        data = stationary_scene_data()
+        data["contact"]["friction"] = "vector"
+        data["pulley"][1]["load_torque"] = torque
+        if not gravity:
+            del data["gravity"]
+        summary = sb.run(sb.Scene.from_dict(data), out=tmp_path / str(torque)).summary
+        omegas.append(summary["pulleys"]["driven"]["omega"])
+        assert summary["pulleys"]["driven"]["torque"] == pytest.approx(torque, abs=1e-6)
+    assert np.all(np.diff(omegas) < 0.0), omegas
+    assert 11.99 < omegas[0] <= 12.0 and omegas[-1] == pytest.approx(11.89, abs=0.005)
+
+
+@pytest.mark.slow
+def test_stationary_vector_drive_at_5_N_m_is_where_a_dynamic_run_settles(tmp_path):
+    """The load stepped up at full speed (the straight solve fails here) ends where a
+    dynamic run with the load ramped in settles: 11.918 against 11.919 rad/s (3-4 s mean)."""
+    data = stationary_scene_data()
+    data["contact"]["friction"] = "vector"
+    data["pulley"][1]["load_torque"] = 5.0
+    steady = sb.run(sb.Scene.from_dict(data), out=tmp_path / "steady")
+    scene = sb.load_scene(ROOT / "examples" / "paper_belt_drive_ale.toml", overrides=[
+        ("analysis.t_end", 4.0), ("analysis.output_every", 1000),
+        ("pulley.driven.load_torque", {"times": [0.6, 1.0], "values": [0.0, 5.0]})])
+    sb.run(scene, out=tmp_path / "dynamic")
+    t, omega = np.loadtxt(tmp_path / "dynamic" / "history.csv", delimiter=",", skiprows=1,
+                          usecols=_columns(tmp_path / "dynamic" / "history.csv",
+                                           ("t", "driven.omega")), unpack=True)
+    settled = omega[t >= 3.0].mean()
+    assert steady.summary["pulleys"]["driven"]["omega"] == pytest.approx(settled, abs=3e-3)
+
+
+def _columns(path, names):
+    header = path.read_text().splitlines()[0].split(",")
+    return [header.index(name) for name in names]

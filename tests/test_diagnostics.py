@@ -40,12 +40,13 @@ def test_an_initial_penetration_is_warned_about(tmp_path):
 
 @pytest.mark.parametrize("fraction, warned", [(0.5, False), (0.96, True), (0.99, True)])
 def test_a_transport_speed_near_the_critical_speed_is_warned_about(fraction, warned):
-    """The string's critical speed sqrt(N / rhoA) with N its mean axial force (38 N at rest,
-    under its weight)."""
+    """The string's critical speed sqrt(N / ((1 + eps) rhoA)) with N its mean axial force
+    (38 N at rest, under its weight) and eps = N / EA: the reference arc length's."""
     model = sb.build_model(sb.load_scene(EXAMPLES / "moving_string_sag.toml"))
     q = model.expand(solve_static(model, 1, v0=0.0).final)
     x = np.linspace(0.0, 1.0, 33)[1:-1]
-    critical = np.sqrt(np.mean(model.fields(q, x)["axial_force"]) / model.section.rhoA)
+    tension = np.mean(model.fields(q, x)["axial_force"])
+    critical = np.sqrt(tension / ((1.0 + tension / model.section.EA) * model.section.rhoA))
     messages = diagnostics.near_critical_speed(model, q, fraction * critical)
     assert bool(messages) == warned
     if warned:

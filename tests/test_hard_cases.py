@@ -25,27 +25,22 @@ STOPS_TODAY = {
     "load sweep 0-8 N m, vector, no gravity": "vector law fails at 2 N m",
 }
 
-CRITICAL = ("issue 9: near_critical_speed (diagnostics.py) compares v0 with sqrt(N / rhoA); in "
-            "the mesh's reference coordinates the critical speed is sqrt(N / ((1 + eps) rhoA)), "
-            "so 0.95 c warns only from 0.9505 c")
-MODES = "issue 9: the modes analysis gives no near-critical speed warning"
-FALSE_ALARM = ("issue 9: OversizedSteps warns 'time step too long' on a run that stays at rest "
-               "(an error of 1e-14 m against a displacement range of 1e-15 m: no absolute floor)")
 WRONG_TODAY = {
-    "near-critical 0.95 c: stationary": CRITICAL,
-    "near-critical 0.95 c: dynamic": CRITICAL,
-    "near-critical 0.95 c: modes": MODES,
-    "near-critical 0.99 c: modes": MODES,
-    "near-critical 1.01 c: modes": MODES,
-    "near-critical 0.99 c: dynamic": FALSE_ALARM,
-    "near-critical 1.01 c: dynamic": FALSE_ALARM,
+    "near-critical 0.95 c: dynamic":
+        "issue 9: the span sags under its weight, which raises its tension, so 0.95 of the "
+        "straight string's critical speed is under 0.95 of the sagged span's and the "
+        "near-critical warning (diagnostics.NEAR_CRITICAL = 0.95) stays silent",
     "large step dt = 5 ms":
         "issue 9: driven omega 0.062 rad/s off the converged reference (target 0.06) and no "
         "'time step too long' warning (solvers/oversized_steps.py: the median error estimate "
         "stays under its 1 % threshold)",
+    "small idler r = 0.03 m, 3 pulleys: static":
+        "issue 9: the static equilibrium depends on the load path (10 load steps: mean axial "
+        "force 51.81 N, a 97.5 N peak and 3 contact points on the idler; 40 steps: 52.76 N) "
+        "and no warning says so",
     "small idler r = 0.03 m, 3 pulleys: stationary":
-        "issue 9: ValueError in solvers/linear.py (_Factors: inner_scale[:, None] * "
-        "border_scale, shapes (304,3) (304,2)) with two free pulleys",
+        "issue 9: the zero-drift Newton does not converge with two free pulleys (no "
+        "convergence in 25 Newton iterations)",
 }
 
 CI_CASES = [case for case in hard.CASES if case.ci]

@@ -30,7 +30,7 @@ def run_modes(scene, model, out=None, progress=None):
     # critical speed the (unstable) stationary branch is followed: its modes show the instability
     q, info, failure = stationary_state(scene, model, 0.0, progress)
     rows = {"v0": [], "mode": [], "omega": [], "growth": []}
-    per_speed = []
+    per_speed, near_critical = [], []
     iterations = info["newton_iterations"]
     for v0 in speeds:
         if failure:
@@ -43,6 +43,8 @@ def run_modes(scene, model, out=None, progress=None):
             failure = f"no stationary state at v0 = {v0:g} m/s ({result.reason})"
             break
         q = result.x
+        near_critical += diagnostics.near_critical_speed(
+            model, model.expand(model.split_stationary(q)[0]), v0)
         try:
             values = modes_at(model, q, v0, count)
         except (SolverError, ValueError, RuntimeError) as err:
@@ -70,8 +72,8 @@ def run_modes(scene, model, out=None, progress=None):
                "flutter": first["flutter"] is not None, "flutter_v0": first["flutter"]}
     if failure:
         summary["error"] = failure
-    # no critical-speed warning: the analysis reports divergence and flutter itself
-    summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial())))
+    summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial()))
+                                + near_critical)
     summary["scene"] = scene.data
     q_free, v_free = model.split_stationary(q)
     q_full = model.expand(q_free)

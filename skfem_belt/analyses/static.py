@@ -43,7 +43,7 @@ def run_static(scene, model, out=None, progress=None):
         summary["adapt"] = adapted.summary(AdaptSettings.of(scene))
         summary["warnings"] += warn([adapted.warning] if adapted.warning else [])
     summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial()))
-                                + diagnostics.at_state(model, q))
+                                + ([] if failure else diagnostics.at_state(model, q)))
     summary["wall_time_s"] = clock.elapsed
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q)

@@ -81,7 +81,9 @@ def _steady_drive(scene, model, v0, static, settings, info):
     the mesh.  Going there straight matters: a frictional steady state is not unique, and a
     continuation in the speed keeps the static tension locked in the adhesion arcs, while a
     drive run up in time renews them with the tension the belt brings in (the state this
-    solve finds: the end of a long dynamic run, see tests/test_belt_drive.py).
+    solve finds: the end of a long dynamic run, see tests/test_belt_drive.py).  At full
+    speed the load torques may be stepped up instead (``LOAD_STEPS``): the adhesion arcs
+    renew at any load, so that path ends in the same state.
     """
     contact = model.term_of(RollContact)
     gauge = model.term_of(GaugeSpring)
@@ -90,20 +92,22 @@ def _steady_drive(scene, model, v0, static, settings, info):
                                     "([transport]) on a closed belt held only by its pulleys")
     passes = f"[analysis] active_set_passes (this run: {settings.max_passes})"
     hint = None
+    vector = contact is not None and contact.vector_law
     try:
-        if contact is not None and contact.vector_law:
-            # eq 49 as written: its normal part (v0 times the slope of the gap) makes friction
-            # forces of the size of the contact forces, and Newton on frozen branches from the
-            # static state wanders off; the tangential law's steady state (settled or not) is
-            # close, and semi-smooth Newton on the vector law converges from there
-            with contact.friction_law("tangential"):
-                v_start, z_start, count = zero_drift_speed(model, static.final, v0, gauge,
-                                                           settings, settled=False)
-            info["newton_iterations"] += count
+        if vector:
             hint = (" (from the tangential friction law's steady state as a start; more "
                     f"{passes} may bring that start closer)")
-            v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings,
-                                                  start=(z_start, v_start))
+            try:
+                v_steady, z, count = _vector_law_state(model, static.final, v0, gauge, contact,
+                                                       settings, 1.0)
+            except SolverError:
+                if not _loaded(model):
+                    raise
+                count, previous = 0, None
+                for torque in LOAD_STEPS:
+                    v_steady, z, n = _vector_law_state(model, static.final, v0, gauge, contact,
+                                                       settings, torque, previous)
+                    count, previous = count + n, (z, v_steady)
         else:
             v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings)
     except SolverError as err:
@@ -118,6 +122,35 @@ def _steady_drive(scene, model, v0, static, settings, info):
     info["newton_iterations"] += count
     info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
     return z, info, None
+
+
+LOAD_STEPS = (0.25, 0.5, 0.75, 1.0)   # fractions of the load torques, when straight fails
+
+
+def _loaded(model):
+    drive = model.term_of(Pulleys)
+    return drive is not None and any(p.load_torque is not None for p in drive.pulleys)
+
+
+def _vector_law_state(model, z_static, v0, gauge, contact, settings, torque, previous=None):
+    """(v0, z, Newton iterations) of the steady state with eq 49 as written, at ``torque``
+    times the load torques.  Its normal part (v0 times the slope of the gap) makes friction
+    forces of the size of the contact forces, and Newton on frozen branches from the static
+    state wanders off; the tangential law's steady state (settled or not) is close, and
+    semi-smooth Newton on the vector law converges from there, or else from ``previous``
+    (z, v0), the vector law's state at a smaller load."""
+    with contact.friction_law("tangential"):
+        v_start, z_start, count = zero_drift_speed(model, z_static, v0, gauge, settings,
+                                                   torque=torque, settled=False)
+    try:
+        v_steady, z, more = zero_drift_speed(model, z_static, v0, gauge, settings,
+                                             torque=torque, start=(z_start, v_start))
+    except SolverError:
+        if previous is None:
+            raise
+        v_steady, z, more = zero_drift_speed(model, z_static, v0, gauge, settings,
+                                             torque=torque, start=previous)
+    return v_steady, z, count + more
 
 
 def gross_slip(model, z_static, contact):
@@ -247,9 +280,10 @@ def run_stationary(scene, model, out=None, progress=None):
     if adapted is not None:
         summary["adapt"] = adapted.summary(AdaptSettings.of(scene))
         summary["warnings"] += warn([adapted.warning] if adapted.warning else [])
+    # a failed run's state is no stationary state: nothing to say about it
     summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial()))
-                                + diagnostics.at_state(model, q_full, v_full, None,
-                                                       summary["v0"]))
+                                + ([] if failure else diagnostics.at_state(
+                                    model, q_full, v_full, None, summary["v0"])))
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q_full, v_full, v0=summary["v0"],
                                  extra_columns=("speed",))

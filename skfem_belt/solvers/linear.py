@@ -60,10 +60,12 @@ class BandedBordered:
         # wants it, so that it factors in place), B, C or D
         self._band = np.flatnonzero(in_band)
         self._band_row, self._band_column = br[in_band], bc[in_band]
-        diagonal = np.flatnonzero(in_band & (rows == indices))
-        self._diagonal = diagonal[np.argsort(br[diagonal])]       # in band order
-        corner_diagonal = np.flatnonzero((br < 0) & (rows == indices))
-        self._border_diagonal = corner_diagonal[np.argsort(border_index[rows[corner_diagonal]])]
+        # the stored diagonal entries and whose they are (a row may have none: the v0 row of
+        # a bordered zero-drift system)
+        self._diagonal = np.flatnonzero(in_band & (rows == indices))
+        self._diagonal_row = br[self._diagonal]
+        self._border_diagonal = np.flatnonzero((br < 0) & (rows == indices))
+        self._border_diagonal_row = border_index[rows[self._border_diagonal]]
         width = 2 * self.kl + self.ku + 1
         self._band_flat = (self.kl + self.ku + br[in_band] - bc[in_band]) + bc[in_band] * width
         self._band_shape = (width, inner.size)
@@ -90,7 +92,7 @@ class _Factors:
     def __init__(self, solver, data):
         self.s = s = solver
         ni = s._band_shape[1]
-        self.inner_scale = _equilibrating(data[s._diagonal])
+        self.inner_scale = _equilibrating(ni, s._diagonal_row, data[s._diagonal])
         ab = np.zeros(s._band_shape, order="F")
         ab.ravel(order="F")[s._band_flat] = (data[s._band] * self.inner_scale[s._band_row]
                                              * self.inner_scale[s._band_column])
@@ -104,7 +106,8 @@ class _Factors:
             C.ravel()[s._C_flat] = data[s._C]
             D = np.zeros((s.m, s.m))
             D.ravel()[s._D_flat] = data[s._D]
-            self.border_scale = _equilibrating(data[s._border_diagonal])
+            self.border_scale = _equilibrating(s.m, s._border_diagonal_row,
+                                               data[s._border_diagonal])
             B *= self.inner_scale[:, None] * self.border_scale
             C *= self.border_scale[:, None] * self.inner_scale[s._C_columns]
             D *= self.border_scale[:, None] * self.border_scale
@@ -143,10 +146,13 @@ def _product(C, x):
     return np.einsum("ij,j...->i...", C, x)
 
 
-def _equilibrating(diagonal):
-    """|d|^(-1/2) (1 where d = 0): the scale that makes a diagonal +-1."""
+def _equilibrating(n, rows, diagonal):
+    """The scale of n unknowns that makes their diagonal +-1: |d|^(-1/2) for the stored
+    diagonal entries d of ``rows``, 1 where d = 0 or none is stored."""
+    scale = np.ones(n)
     size = np.abs(diagonal)
-    return 1.0 / np.sqrt(np.where(size > 0.0, size, 1.0))
+    scale[rows] = 1.0 / np.sqrt(np.where(size > 0.0, size, 1.0))
+    return scale
 
 
 class SuperLU:
