@@ -648,18 +648,19 @@ def test_stationary_drive_that_does_not_settle_says_what_to_raise(tmp_path):
     assert "pulleys" not in summary and "gauge_force" not in summary
 
 
-def test_stationary_vector_drive_that_fails_names_its_start(tmp_path):
-    """With one active-set pass the tangential start of the vector law is too far off (the
-    line search of the semi-smooth finish stalls): the message says where the solve started
-    and which key to raise, and the summary is on disk."""
-    data = stationary_scene_data()
-    data["contact"]["friction"] = "vector"
-    data["analysis"]["active_set_passes"] = 1
-    with pytest.raises(sb.AnalysisFailed) as failure:
-        sb.run(sb.Scene.from_dict(data), out=tmp_path)
-    assert "tangential friction law's steady state" in str(failure.value)
-    assert "active_set_passes (this run: 1)" in str(failure.value)
-    assert (tmp_path / "summary.json").exists()
+def test_stationary_vector_drive_with_one_pass_steps_its_load_up(tmp_path):
+    """With one active-set pass the tangential start of the vector law is too far off for
+    the straight solve (the line search of the semi-smooth finish stalls); stepping the load
+    torque up at full speed gets there, to the state three passes find straight."""
+    omegas = []
+    for passes in (1, 3):
+        data = stationary_scene_data()
+        data["contact"]["friction"] = "vector"
+        data["analysis"]["active_set_passes"] = passes
+        summary = sb.run(sb.Scene.from_dict(data), out=tmp_path / str(passes)).summary
+        omegas.append(summary["pulleys"]["driven"]["omega"])
+    assert omegas[0] == pytest.approx(omegas[1], abs=1e-4)
+
 
 def test_a_load_above_the_friction_limit_is_reported_as_slip(tmp_path):
     """mu = 0.3 on a half wrap with the drive's 42 N pretension transmits about
