@@ -195,7 +195,8 @@ def build_model(scene, terms=(), **options):
             c = data["contact"]
             if not (section.width > 0 and section.thickness > 0):
                 raise SceneError("[contact] needs belt.width and belt.thickness")
-            extra.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"], c["friction"]))
+            extra.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"], c["friction"],
+                                     points_per_element=c["points_per_element"]))
             if mesh.closed and not supports:
                 extra.append(GaugeSpring(_gauge_node(mesh, regions), 1e-2 * section.EA / mesh.length))
     if data.get("term"):

@@ -1,12 +1,14 @@
 """Penalty roll contact with regularised Coulomb friction, paper section 5 (eqs 40-49).
 
-Every element has two contact points, at x_bar = -L/4 and +L/4 (reference s = 1/4, 3/4), on
+Every element has n = ``points_per_element`` contact points (2 by default, the paper's:
+x_bar = -L/4 and +L/4, reference s = 1/4, 3/4; in general the midpoints s = (k + 1/2) / n of n
+equal parts, a midpoint rule for the contact pressure over the element), on
 the belt surface that faces the pulley: p_c = r + y_c n with y_c = +-H/2 (eq 40), the sign
 chosen per point and pulley so that the offset points towards the pulley centre m.  With
 d = p_c - m, rho = |d|, n_roll = d / rho, t_roll = n_roll^perp:
 
     gap        g = rho - R                                          (eq 41)
-    normal     F_N = -c_c g A_c n_roll  if g < 0, A_c = W L / 2     (eqs 42-44)
+    normal     F_N = -c_c g A_c n_roll  if g < 0, A_c = W L / n     (eqs 42-44)
     velocities v_c = p_c_t + v0 p_c'  (eq 48),   v_roll = m_t + R omega t_roll  (eq 47)
     friction   F_T = c_cT A_c (v_roll - v_c)  while |F_T| <= mu |F_N|,
                F_T = mu |F_N| (v_roll - v_c) / |v_roll - v_c|  otherwise          (eq 49)
@@ -59,15 +61,20 @@ class RollContact(Term):
 
     name = "contact"
     switching = True
-    POINTS = (0.25, 0.75)
+    POINTS = (0.25, 0.75)      # reference coordinates of the paper's two points per element
     OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD = (kernel.OFF, kernel.STICK, kernel.SLIP_FORWARD,
                                                kernel.SLIP_BACKWARD)
 
-    def __init__(self, pulleys, c_c, c_cT, mu, friction="vector", margin=None, hysteresis=1e-3):
+    def __init__(self, pulleys, c_c, c_cT, mu, friction="vector", margin=None, hysteresis=1e-3,
+                 points_per_element=2):
         if not (c_c > 0 and c_cT >= 0 and mu >= 0 and 0 <= hysteresis < 1):
             raise ValueError("contact needs c_c > 0, c_cT >= 0, mu >= 0, 0 <= hysteresis < 1")
         super().__init__()
         self.vector_law = _is_vector_law(friction)
+        if int(points_per_element) != points_per_element or points_per_element < 1:
+            raise ValueError(f"points_per_element must be a whole number >= 1, got "
+                             f"{points_per_element!r}")
+        self.points = (np.arange(int(points_per_element)) + 0.5) / points_per_element
         self.pulleys = pulleys
         self.c_c, self.c_cT, self.mu = float(c_c), float(c_cT), float(mu)
         self.margin = margin
@@ -94,13 +101,13 @@ class RollContact(Term):
         if not (section.width > 0 and section.thickness > 0):
             raise ValueError("roll contact needs the belt's width and thickness")
         self.half_thickness = 0.5 * section.thickness
-        s = np.array(self.POINTS)
+        s = self.points
         h = mesh.element_length
         shapes = hermite_shape(s[None, :], h[:, None])[:3]                  # 3 x (4, nel, 2)
         self.shapes = np.ascontiguousarray(np.array(shapes).transpose(2, 3, 0, 1).reshape(-1, 3, 4))
         self.element = np.repeat(np.arange(mesh.n_elements), len(s))   # point -> element
         self.x = (mesh.element_start[:, None] + h[:, None] * s).ravel()  # arc length of points
-        self.area = np.repeat(0.5 * section.width * h, len(s))         # A_c = W L / 2 (eq 44)
+        self.area = np.repeat(section.width * h / len(s), len(s))      # A_c = W L / n (eq 44)
         self.dofs = np.ascontiguousarray(mesh.element_dofs[:, self.element].T)   # (points, 8)
         self.n_belt = model.n_belt
         self.margin = self.margin if self.margin is not None else section.thickness + h.max()

@@ -233,6 +233,9 @@ CONTACT = Table("contact", "penalty roll contact with regularised Coulomb fricti
     "friction": Key("string", "'vector': eq 49 as written, friction from the whole relative "
                     "velocity; 'tangential': from its tangential part only", default="vector",
                     choices=("vector", "tangential")),
+    "points_per_element": Key("integer", "contact points per element, at the midpoints of "
+                              "equal parts, each with the area A_c = W L / points (2: the "
+                              "paper's, at +-L/4)", default=2, minimum=1),
 })
 
 PROBE = Table("probe", "a named point whose values go into history.csv as <name>.<quantity>", {

@@ -272,3 +272,19 @@ def test_resumed_dynamic_run_continues_on_the_adapted_mesh(tmp_path):
                      resume=True)
     np.testing.assert_array_equal(resumed.model.mesh.x, first.model.mesh.x)
     assert resumed.converged and resumed.summary["t"] == pytest.approx(0.01)
+
+
+def test_contact_points_per_element(tmp_path):
+    """[contact] points_per_element: midpoints of equal parts, each with A_c = W L / points;
+    2 is the paper's (s = 1/4, 3/4)."""
+    from skfem_belt.contact import RollContact
+
+    data = drive_data()
+    data["contact"]["points_per_element"] = 4
+    model = sb.build_model(sb.Scene.from_dict(data, source=DRIVE))
+    contact = model.term_of(RollContact)
+    np.testing.assert_allclose(contact.points, [0.125, 0.375, 0.625, 0.875])
+    np.testing.assert_allclose(contact.area.reshape(-1, 4).sum(axis=1),
+                               model.section.width * model.mesh.element_length)
+    paper = sb.build_model(sb.Scene.from_dict(drive_data(), source=DRIVE)).term_of(RollContact)
+    np.testing.assert_allclose(paper.points, RollContact.POINTS)
