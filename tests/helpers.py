@@ -4,6 +4,7 @@ from functools import cache
 from pathlib import Path
 
 import numpy as np
+import scipy.sparse as sp
 
 from skfem_belt.contact import RollContact
 
@@ -105,3 +106,20 @@ def assert_contact_tangent(model, q, v, a, t, active, steps, omega_column=True):
         elif omega_column:
             assert np.abs(column).max() > 0.0
             assert error[:, pulley].max() <= 1e-7 * np.abs(column).max()
+
+
+class Oscillators:
+    """x_i'' + omega_i^2 x_i = 0, one linear oscillator per unknown: a problem for the time
+    integrator with a closed-form motion."""
+
+    dof_scale, force_scale = 1.0, 1.0
+
+    def __init__(self, omega):
+        self.omega = np.asarray(omega, dtype=float)
+
+    def evaluate(self, q, v, a, t, coefficients=(1.0, 0.0, 0.0), jacobian=True, active=None):
+        R = a + self.omega**2 * q
+        if not jacobian:
+            return R, None
+        cK, cC, cM = coefficients
+        return R, sp.diags(np.broadcast_to(cK * self.omega**2 + cM, q.shape)).tocsr()

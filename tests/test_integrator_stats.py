@@ -13,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 
 import skfem_belt as sb
 from skfem_belt.cli import main
@@ -21,22 +20,11 @@ from skfem_belt.solvers.dynamics import NEWTON_FAILED, Solution, Stats, StepCont
 from skfem_belt.solvers.history import HistoryObserver
 from skfem_belt.solvers.schemes import Scheme
 
+from helpers import Oscillators
+
 OMEGA = np.array([1.0, 3.0, 7.0])
 X0, V0 = np.array([1.0, 0.5, -0.2]), np.array([0.0, 1.0, 0.3])
 PERIOD = 2 * np.pi / OMEGA[0]
-
-
-class Oscillators:
-    """x'' + omega^2 x = 0, one oscillator per unknown."""
-
-    dof_scale, force_scale = 1.0, 1.0
-
-    def evaluate(self, q, v, a, t, coefficients=(1.0, 0.0, 0.0), jacobian=True, active=None):
-        R = a + OMEGA**2 * q
-        if not jacobian:
-            return R, None
-        cK, cC, cM = coefficients
-        return R, sp.diags(cK * OMEGA**2 + cM).tocsr()
 
 
 def cayley(steps):
@@ -64,7 +52,7 @@ def assert_times_add_up(stats):
 
 def test_stats_add_up_and_the_steps_are_the_closed_form():
     observed = history()
-    sol = integrate(Oscillators(), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(),
+    sol = integrate(Oscillators(OMEGA), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(),
                     StepControl(PERIOD / 40), observer=observed)
     assert isinstance(sol, Solution) and sol.t == pytest.approx(PERIOD)
     stats, w = sol.stats, sol.stats.work
@@ -100,7 +88,7 @@ class RejectOnce(StepControl):
 def test_a_rejected_step_is_counted_and_retried_shorter():
     observed = history()
     control = RejectOnce(PERIOD / 20, index=3)
-    sol = integrate(Oscillators(), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(), control,
+    sol = integrate(Oscillators(OMEGA), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(), control,
                     observer=observed)
     stats = sol.stats
     assert stats.rejections == {"forced": 1} and stats.rejected_steps == 1
@@ -120,7 +108,7 @@ def test_newton_failures_shrink_the_step_until_dt_min_and_the_error_keeps_the_st
     the one counted into."""
     stats = Stats()
     with pytest.raises(sb.SolverError, match="dt_min") as info:
-        integrate(Oscillators(), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(),
+        integrate(Oscillators(OMEGA), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(),
                   StepControl(PERIOD / 20), sb.NewtonSettings(max_iterations=1), stats=stats)
     last = info.value.last
     assert isinstance(last, Solution) and last.t == 0.0 and last.stats is stats
@@ -150,7 +138,7 @@ class Growing:
 
 def test_a_controller_of_its_own_drives_the_loop():
     observed = history()
-    sol = integrate(Oscillators(), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(), Growing(),
+    sol = integrate(Oscillators(OMEGA), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(), Growing(),
                     observer=observed)
     h = observed["h"]
     assert h[1:-1] == pytest.approx(1.1 * h[:-2])            # the last lands on t_end
@@ -161,7 +149,7 @@ def test_a_controller_of_its_own_drives_the_loop():
 
 def test_history_observer_keeps_every_nth_row():
     observed = HistoryObserver(lambda s: {"index": s.index, "x": s.q[1]}, every=3)
-    sol = integrate(Oscillators(), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(),
+    sol = integrate(Oscillators(OMEGA), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(),
                     StepControl(PERIOD / 10), observer=observed)
     assert observed.columns == ["index", "x"]
     assert list(observed["index"]) == [3, 6, 9]
@@ -170,7 +158,7 @@ def test_history_observer_keeps_every_nth_row():
     assert len(observed) == 4 and observed["x"][-1] == sol.q[1]
     changing = HistoryObserver(lambda s: {"index": s.index} if s.index < 2 else {"other": 0.0})
     with pytest.raises(ValueError, match="columns"):
-        integrate(Oscillators(), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(),
+        integrate(Oscillators(OMEGA), X0, V0, 0.0, PERIOD, Scheme.trapezoidal(),
                   StepControl(PERIOD / 10), observer=changing)
 
 def test_a_dynamic_run_writes_its_stats_to_the_summary(tmp_path):

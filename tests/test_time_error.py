@@ -15,7 +15,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-import scipy.sparse as sp
 
 import skfem_belt as sb
 from skfem_belt.analyses.common import newton_settings
@@ -25,21 +24,10 @@ from skfem_belt.solvers.dynamics import TIME_ERROR, StepControl, TimeErrorContro
 from skfem_belt.solvers.oversized_steps import OversizedSteps
 from skfem_belt.solvers.schemes import Scheme
 
+from helpers import Oscillators
+
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 OMEGA = 2.0
-
-
-class Oscillator:
-    """x'' + OMEGA^2 x = 0."""
-
-    dof_scale, force_scale = 1.0, 1.0
-
-    def evaluate(self, q, v, a, t, coefficients=(1.0, 0.0, 0.0), jacobian=True, active=None):
-        R = a + OMEGA**2 * q
-        if not jacobian:
-            return R, None
-        cK, cC, cM = coefficients
-        return R, sp.diags(np.full(q.shape, cK * OMEGA**2 + cM)).tocsr()
 
 
 def exact(t):
@@ -51,7 +39,7 @@ def exact(t):
 def one_step(scheme, t, h):
     """The step from the exact state at t: (its error estimate, its true local error)."""
     q, v, a = exact(t)
-    solution = integrate(Oscillator(), q, v, t, t + h, scheme, StepControl(h), a0=a)
+    solution = integrate(Oscillators(OMEGA), q, v, t, t + h, scheme, StepControl(h), a0=a)
     return solution.error[0], solution.q[0] - exact(t + h)[0][0]
 
 
@@ -73,7 +61,7 @@ def test_time_error_control_meets_its_tolerance():
     control = TimeErrorControl(0.5, tolerance=tolerance)
     q0, v0, a0 = exact(0.0)
     steps = []
-    integrate(Oscillator(), q0, v0, 0.0, 3.0, Scheme.trapezoidal(), control,
+    integrate(Oscillators(OMEGA), q0, v0, 0.0, 3.0, Scheme.trapezoidal(), control,
               observer=steps.append, a0=a0)
     starts = [(0.0, q0, v0)] + [(s.t, s.q, s.v) for s in steps[:-1]]
     for (t, q, v), step in zip(starts, steps):
