@@ -138,7 +138,10 @@ def _last_row(path):
 
 def test_ctrl_c_stops_cleanly_and_resume_gives_the_uninterrupted_result(tmp_path):
     """SIGINT after the first history rows: exit 130, valid files, summary "interrupted";
-    --resume ends where an uninterrupted run ends (driven omega within 1e-3 rad/s)."""
+    --resume ends where an uninterrupted run ends: the restart state holds the scheme's
+    acceleration, the contact branches and the drift control, and with constant steps
+    (dt_max = dt) the resumed run repeats the uninterrupted one to round-off (the issue asks
+    1e-3 rad/s)."""
     args = ["--set", "analysis.t_end=0.2", "--set", "analysis.output_every=8", "--quiet"]
     out = tmp_path / "stopped"
     process = subprocess.Popen(COMMAND + ["run", str(DRIVE), "--out", str(out)] + args,
@@ -171,7 +174,7 @@ def test_ctrl_c_stops_cleanly_and_resume_gives_the_uninterrupted_result(tmp_path
     assert cli("run", DRIVE, "--out", whole, *args).returncode == 0
     end, reference = _last_row(history), _last_row(whole / "history.csv")
     assert float(end["t"]) == pytest.approx(0.2)
-    assert abs(float(end["driven.omega"]) - float(reference["driven.omega"])) < 1e-3
+    assert abs(float(end["driven.omega"]) - float(reference["driven.omega"])) < 1e-9
     times = [float(r["t"]) for r in csv.DictReader(open(history))]
     assert np.all(np.diff(times) > 0)                 # no row twice, none out of order
     assert json.loads((out / "summary.json").read_text())["interrupted"] is False

@@ -197,6 +197,8 @@ class Recorder:
             return {}
         out = {"a": self.model.expand_rate(step.a), "h": step.h, "index": self.steps,
                "iterations": self.iterations}
+        if step.active is not None:
+            out["active"] = step.active
         for part in self.restart_parts:
             out.update(part())
         return out
@@ -288,7 +290,8 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
             if last.t < analysis["t_end"]:
                 last = integrate(model, last.q, last.v, last.t, analysis["t_end"], scheme,
                                  control, settings, observer=observe, a0=last.a,
-                                 stops=model.breakpoints(), progress=progress, stats=stats)
+                                 stops=model.breakpoints(), progress=progress, stats=stats,
+                                 active0=last.active)
     except _Stopped as stopped:
         last, interrupted = stopped.step, True
     except SolverError as err:
@@ -360,7 +363,7 @@ class _Start:
 
     def __init__(self, q, v):
         self.t, self.q, self.v, self.h, self.iterations, self.index = 0.0, q, v, 0.0, 0, 0
-        self.a = None
+        self.a = self.active = None
 
 
 class _Stopped(Exception):
@@ -382,6 +385,7 @@ class Restart:
     h: float
     index: int
     iterations: int = 0
+    active: np.ndarray = None           # the branches of its contact law
 
 
 def _load_restart(path, model):
@@ -391,7 +395,8 @@ def _load_restart(path, model):
             raise OutputFolderError(f"{path}: not the state of a stopped dynamic run "
                                     "(nothing to resume)")
         return Restart(float(data["t"]), q, v, data["a"][model.free], float(data["h"]),
-                       int(data["index"]), int(data["iterations"]))
+                       int(data["index"]), int(data["iterations"]),
+                       data["active"] if "active" in data else None)
 
 
 def _read_history(path, until):

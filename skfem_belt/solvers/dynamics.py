@@ -28,7 +28,9 @@ class Step:
     """One accepted step: the state at its end, its length ``h``, what its solve did, the
     sizes of its Newton updates (max |dx_i| / scale_i, one per iteration) and the estimate
     of its local time-discretisation error: ``error`` in q's own units (``Scheme.local_error``)
-    and ``time_error``, its max |error_i| / scale_i (the scale of Newton's updates)."""
+    and ``time_error``, its max |error_i| / scale_i (the scale of Newton's updates); ``active``
+    the branches its piecewise-smooth law was solved on (None for a smooth problem), with
+    which the next step starts."""
 
     t: float
     q: np.ndarray
@@ -40,6 +42,7 @@ class Step:
     updates: list = field(default_factory=list)
     error: np.ndarray = None
     time_error: float = 0.0
+    active: np.ndarray = None
 
     @property
     def iterations(self):
@@ -199,7 +202,7 @@ def initial_acceleration(problem, q, v, t, work=None):
 
 def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettings(),
               observer=None, a0=None, stops=(), save_at=(), progress=None, progress_every=2.0,
-              stats=None):
+              stats=None, active0=None):
     """Integrate from t0 to t_end; calls ``observer(step)`` after each accepted ``Step``.
 
     ``control`` is a ``StepSizeController`` (``StepControl``).  ``stops`` are kinks of
@@ -208,7 +211,8 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
     Returns a ``Solution``.  Raises a ``SolverError`` whose ``last`` is the ``Solution`` up to
     the last accepted step if the step size would have to fall below ``control.dt_min``.
     ``stats``: a new ``Stats`` to count into, for a caller that wants the counts even when an
-    observer raises (the run stopped from outside).
+    observer raises (the run stopped from outside).  ``a0`` and ``active0`` continue a run:
+    the scheme's acceleration and the branches of its last step (``Step.a``, ``Step.active``).
     """
     if not t_end > t0:
         raise ValueError(f"t_end must be after the start time {t0}, got {t_end}")
@@ -220,7 +224,7 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
          if a0 is None else np.array(a0, dtype=float))
     t, h, index = t0, control.first_step(), 0
     factors = None                      # (step size, LU) kept for settings.reuse
-    active = None                       # branches of the last step (piecewise-smooth problems)
+    active = active0                    # branches of the last step (piecewise-smooth problems)
     kinks = set(s for s in stops if t0 < s < t_end)
     stops = sorted(kinks | set(s for s in save_at if t0 < s < t_end)) + [t_end]
     last = Step(t, q, v, a, 0.0, 0)
@@ -257,7 +261,7 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
                                   f"t = {t:.6g} s ({result.reason or reason})",
                                   last=Solution.of(last, stats))
             continue
-        active = result.active
+        active = candidate.active = result.active
         if landed and next_stop in kinks:
             # a prescribed function has a kink here: restart the scheme's acceleration from
             # the equations of motion just after it (the next piece's rates), or the old
