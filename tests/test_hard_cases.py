@@ -30,10 +30,6 @@ WRONG_TODAY = {
         "issue 9: the span sags under its weight, which raises its tension, so 0.95 of the "
         "straight string's critical speed is under 0.95 of the sagged span's and the "
         "near-critical warning (diagnostics.NEAR_CRITICAL = 0.95) stays silent",
-    "large step dt = 5 ms":
-        "issue 9: driven omega 0.062 rad/s off the converged reference (target 0.06) and no "
-        "'time step too long' warning (solvers/oversized_steps.py: the median error estimate "
-        "stays under its 1 % threshold)",
     "small idler r = 0.03 m, 3 pulleys: static":
         "issue 9: the static equilibrium depends on the load path (10 load steps: mean axial "
         "force 51.81 N, a 97.5 N peak and 3 contact points on the idler; 40 steps: 52.76 N) "

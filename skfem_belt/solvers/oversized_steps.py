@@ -3,23 +3,30 @@
 Without a time tolerance the step is the user's choice, and an oversized one still converges:
 the run says nothing while the answer is off.  Every accepted step carries the estimate of its
 local error (``Step.error``, see ``Scheme.local_error``); this observer keeps, for named groups
-of unknowns, the median over the steps of that estimate and the range of the quantity itself,
-and warns when the one exceeds ``fraction`` of the other:
+of unknowns, the median of that estimate over the worst stretch of ``WINDOW`` consecutive
+steps and the range of the quantity itself, and warns when the one exceeds ``fraction`` of
+the other:
 
 - a "rate" group (one unknown, a pulley's angle): the error of the step's mean rate,
   |error| / h, against the range of the rate (the angular velocity);
 - a "position" group (the belt's positions): max |error_i| against the range of the
   displacement from the start, max |q_i(t) - q_i(0)|.
 
-The median, not the max: the few steps after a restart of the scheme's acceleration (at a kink
-of a prescribed function) or after a contact point snaps carry estimates far above the rest
-(on the paper's drive at dt = 2.5 ms the max of the position estimate is 18 % of the
-displacement's range, its median 0.2 %; at 5 ms the median is 1.5 %, at 10-50 ms 6-23 %), so
-a max would warn on every run.  It also keeps the largest ``Step.time_error`` of the run.
+A median, not the max: the few steps after a restart of the scheme's acceleration (at a kink
+of a prescribed function) or after a contact point snaps carry estimates far above the rest,
+so a max would warn on every run.  Over a stretch, not the whole run: the error sits in the
+transients (a spin-up), and a long steady tail would dilute it.  On the paper's drive the
+position estimate in % of the displacement's range, as the whole run's median / the worst
+41-step stretch's, is 0.13 / 0.34 at dt = 2.5 ms (the example's step, within 0.014 rad/s of
+the converged omega), 0.74 / 1.43 at 5 ms (0.062 rad/s off), 3.5 / 4.3 at 10 ms; on 0.2 s
+runs 0.18 / 0.35, 1.5 (40 steps, the whole run) and 9.7.  It also keeps the largest
+``Step.time_error`` of the run.
 """
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 RATE, POSITION = "rate", "position"
+WINDOW = 41                     # steps: about 0.1 s of the paper's drive at its 2.5 ms
 
 
 class OversizedSteps:
@@ -60,8 +67,9 @@ class OversizedSteps:
                 for label, (kind, _) in self.groups.items()}
 
     def typical_errors(self):
-        """Per group the median of the steps' error estimates (0 before the first step)."""
-        return {label: float(np.median(e)) if e else 0.0 for label, e in self.errors.items()}
+        """Per group the median of the steps' error estimates over the worst stretch of
+        ``WINDOW`` steps (the whole run if shorter; 0 before the first step)."""
+        return {label: _worst_stretch(e) for label, e in self.errors.items()}
 
     def warnings(self):
         """One-line warnings: the groups whose typical error exceeds the fraction of their
@@ -77,3 +85,11 @@ class OversizedSteps:
                            f"range {ranges[label]:.3g} (more than {self.fraction:.0%}); "
                            "shorten dt or set [analysis] time_tolerance")
         return out
+
+
+def _worst_stretch(errors):
+    if not errors:
+        return 0.0
+    if len(errors) < WINDOW:
+        return float(np.median(errors))
+    return float(np.median(sliding_window_view(np.asarray(errors), WINDOW), axis=1).max())
