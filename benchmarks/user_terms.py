@@ -30,25 +30,23 @@ except ModuleNotFoundError:                                     # Python 3.10
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "user_term_foundation" / "foundation.toml"
 REPORT = Path(__file__).resolve().parent / "reports" / "user_terms.md"
+sys.path.insert(0, str(SCENE.parent))
+from winkler import normal  # noqa: E402  (the example's unit normal of the reference line)
+
 REPEATS = 3                 # wall times are the best of these (2 shared cores)
 K, K3 = 2.5e4, 2.0e11       # N/m^2, N/m^4
 
 
-def _normal(w):
-    slope = w.r0.grad[:, 0]
-    return np.stack((-slope[1], slope[0])) / np.sqrt(dot(slope, slope))
-
-
 @LinearForm
 def cubic_force(v, w):
-    n0 = _normal(w)
+    n0 = normal(w)
     d = dot(w.r - w.r0, n0)
     return (w["k"] + w["k3"] * d**2) * d * dot(n0, v)
 
 
 @BilinearForm
 def cubic_tangent(u, v, w):
-    n0 = _normal(w)
+    n0 = normal(w)
     d = dot(w.r - w.r0, n0)
     return (w["k"] + 3.0 * w["k3"] * d**2) * dot(u, n0) * dot(n0, v)
 

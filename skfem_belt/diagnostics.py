@@ -17,6 +17,7 @@ failing.
 import numpy as np
 
 from .contact import RollContact
+from .postprocess import mean_axial_force
 from .pulleys import Pulleys
 
 PENETRATION = 0.01            # of the belt thickness: a penetration a start should not have
@@ -52,9 +53,7 @@ def near_critical_speed(model, q_full, v0):
     spans = spans or [(mesh.x[0], mesh.x[0] + mesh.length)]
     out = []
     for start, end in spans:
-        x = np.linspace(start, end, 33)[1:-1]
-        tension = float(np.mean(model.fields(q_full, np.mod(x, mesh.length) if mesh.closed
-                                             else x)["axial_force"]))
+        tension = mean_axial_force(model, q_full, start, end)
         if tension <= 0.0:
             continue
         critical = np.sqrt(tension / ((1.0 + tension / model.section.EA) * model.section.rhoA))

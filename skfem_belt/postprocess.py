@@ -37,6 +37,15 @@ def tangential_displacement(model, q_full):
     return float(np.mean(np.einsum("cn,cn->n", r, t0)))
 
 
+def mean_axial_force(model, q_full, start, end, points=31):
+    """Mean axial force [N] between reference arc lengths start and end (a span; past the
+    end of a closed belt's loop it continues from x = 0), at ``points`` interior points."""
+    x = np.linspace(start, end, points + 2)[1:-1]
+    if model.mesh.closed:
+        x = np.mod(x, model.mesh.length)
+    return float(np.mean(fields(model, q_full, x)["axial_force"]))
+
+
 def term_fields(model, q_full, x, t=None, v_full=None, v0=None):
     """Fields that terms define along the belt (contact_pressure [Pa] and slip_velocity [m/s]
     with roll contact)."""

@@ -141,7 +141,8 @@ def test_a_stopped_run_does_not_append_its_start_after_later_frames(tmp_path, dr
     q, v = model.initial(), np.zeros(model.n)
 
     def step(t, index):
-        return SimpleNamespace(t=t, q=q, v=v, a=None, h=1e-3, iterations=1, index=index)
+        return SimpleNamespace(t=t, q=q, v=v, a=None, h=1e-3, iterations=1, index=index,
+                               time_error=0.0, active=None)
 
     recorder(step(0.0, 0))
     recorder(step(0.15, 1))

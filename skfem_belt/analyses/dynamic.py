@@ -155,7 +155,7 @@ class Recorder:
         t, q_full, v_full = step.t, self.model.expand(step.q), self.model.expand_rate(step.v)
         energies = self.model.energies(q_full, v_full, t)
         row = {"t": t, "dt": step.h, "newton_iterations": step.iterations,
-               "time_error": getattr(step, "time_error", 0.0)}
+               "time_error": step.time_error}
         row.update({f"{k}_energy": v for k, v in energies.items()})
         row["belt_angular_momentum"] = self.model.angular_momentum(q_full, v_full, t)
         row["tangential_displacement"] = self.model.tangential_displacement(q_full)
@@ -168,7 +168,7 @@ class Recorder:
     def __call__(self, step):
         self.steps = index = self.offset + step.index
         self.iterations += step.iterations
-        self.time_error_max = max(self.time_error_max, getattr(step, "time_error", 0.0))
+        self.time_error_max = max(self.time_error_max, step.time_error)
         self._record(step, index % self.history_every == 0, index % self.every == 0)
 
     def finish(self, step):
@@ -364,6 +364,7 @@ class _Start:
     def __init__(self, q, v):
         self.t, self.q, self.v, self.h, self.iterations, self.index = 0.0, q, v, 0.0, 0, 0
         self.a = self.active = None
+        self.time_error = 0.0
 
 
 class _Stopped(Exception):
@@ -386,6 +387,7 @@ class Restart:
     index: int
     iterations: int = 0
     active: np.ndarray = None           # the branches of its contact law
+    time_error: float = 0.0
 
 
 def _load_restart(path, model):

@@ -12,6 +12,7 @@ import numpy as np
 from .. import diagnostics
 from ..adapt import AdaptSettings, adapt, transfer
 from ..contact import RollContact
+from ..postprocess import mean_axial_force
 from ..pulleys import Pulleys
 from ..solvers.newton import SolverError, newton
 from ..solvers.stationary import CriticalSpeed, continue_in_speed, zero_drift_speed
@@ -167,8 +168,7 @@ def gross_slip(model, z_static, contact):
         return None
     q = model.expand(model.split_stationary(z_static)[0])
     spans = [r for r in model.regions if r.kind == "span"]
-    x = np.concatenate([np.linspace(r.start, r.end, 17)[1:-1] for r in spans])
-    pretension = float(np.mean(model.fields(q, np.mod(x, model.mesh.length))["axial_force"]))
+    pretension = float(np.mean([mean_axial_force(model, q, r.start, r.end) for r in spans]))
     radius_offset = 0.5 * model.section.thickness
     for k, pulley in enumerate(drive.pulleys):
         if pulley.load_torque is None:

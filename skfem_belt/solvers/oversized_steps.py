@@ -19,8 +19,7 @@ transients (a spin-up), and a long steady tail would dilute it.  On the paper's 
 position estimate in % of the displacement's range, as the whole run's median / the worst
 41-step stretch's, is 0.13 / 0.34 at dt = 2.5 ms (the example's step, within 0.014 rad/s of
 the converged omega), 0.74 / 1.43 at 5 ms (0.062 rad/s off), 3.5 / 4.3 at 10 ms; on 0.2 s
-runs 0.18 / 0.35, 1.5 (40 steps, the whole run) and 9.7.  It also keeps the largest
-``Step.time_error`` of the run.
+runs 0.18 / 0.35, 1.5 (40 steps, the whole run) and 9.7.
 """
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -41,7 +40,6 @@ class OversizedSteps:
         self.errors = {label: [] for label in self.groups}
         self.low = {label: v0[i].copy() for label, (_, i) in self.groups.items()}
         self.high = {label: v0[i].copy() for label, (_, i) in self.groups.items()}
-        self.time_error_max = 0.0
         # a range below this (1e-9 of the size of the positions) is round-off, not motion
         self.still = {label: 1e-9 * max(float(np.max(np.abs(self.q0[i]))), 1e-300)
                       if kind == POSITION else 0.0
@@ -50,7 +48,6 @@ class OversizedSteps:
     def __call__(self, step):
         if step.error is None:              # a start or a restart state, not a step
             return
-        self.time_error_max = max(self.time_error_max, step.time_error)
         for label, (kind, i) in self.groups.items():
             if kind == RATE:
                 self.errors[label].append(float(np.max(np.abs(step.error[i]))) / step.h)
