@@ -8,11 +8,11 @@ adaptive 40-element mesh ``meshes/paper_ale_40.vtu``) and ``examples/paper_belt_
 over 0.05-0.6 s, the driven pulley free, 1 s simulated.  Their other settings (step, friction
 law, stress-free configuration, scheme, active-set passes) are read from the files, once at the
 start (all runs of one invocation see the same scenes), and printed in the report.  Every run
-goes through the public API, ``sb.run(sb.Scene.from_dict(data, source=toml), out=tmp)``, with
-only the step (``[analysis] dt``) and the mesh (``[mesh]``) changed, and in section 4 of the
-report ``[path] stress_free`` or ``[contact] friction``; the scenes' output settings are kept (a
-history.csv row every step, a .vtu frame every ``output_every`` steps), so the scenes as
-committed are timed as a user runs them.
+is a case of a study through the public API (``sb.sweep``, in this process: see
+``benchmarks/studies.py``), with only the step (``analysis.dt``) and the mesh (``mesh``)
+changed, and in section 4 of the report ``path.stress_free`` or ``contact.friction``; the
+scenes' output settings are kept (a history.csv row every step, a .vtu frame every
+``output_every`` steps), so the scenes as committed are timed as a user runs them.
 
 The quantity is the driven pulley's angular velocity, the ``driven.omega`` column of history.csv.
 The error of a run is max |omega - omega_ref| over all its output times (every step), the
@@ -33,10 +33,11 @@ the error at 0.3, 0.6 and 1.0 s.
    sources that differ are named in the report, not refused).
 2. Sweeps: transport element, 40 elements, dt = 4e-3, 2e-3, 1e-3, 5e-4, 78 elements at 2e-3 and
    1e-3, 158 at 2e-3; standard element, 60 elements, dt = 2e-3, 1e-3, 5e-4, 2.5e-4, 120 at 1e-3
-   and 5e-4 (the scenes' own steps are always among them).  Per run: wall time of ``sb.run``
-   (model build, time loop, output files and pictures; median of ``--repeats`` runs, 3 for the
-   transport scene as committed, one when a run takes over a minute), the process's CPU time
-   over the same call (less sensitive to other load on the shared machine), the time loop alone
+   and 5e-4 (the scenes' own steps are always among them).  Per run: wall time of the case
+   (the scene's check and ``sb.run``: model build, time loop, output files and pictures; median
+   of ``--repeats`` runs taken in rounds, 3 for the transport scene as committed, one when a
+   run takes over a minute), the process's CPU time over the same call (less sensitive to
+   other load on the shared machine), the time loop alone
    (summary.json ``wall_time_s``), steps, Newton iterations, steps shorter than dt away from the
    scene's kinks (the integrator halved them), attempts the integrator rejected and of them
    those whose contact branches had not settled, the integrator's statistics (summary.json
@@ -74,15 +75,12 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 
 import argparse  # noqa: E402
-import csv  # noqa: E402
-import hashlib  # noqa: E402
+import copy  # noqa: E402
+import functools  # noqa: E402
 import json  # noqa: E402
 import shutil  # noqa: E402
 import statistics  # noqa: E402
-import sys  # noqa: E402
 import tempfile  # noqa: E402
-
-import time  # noqa: E402
 import tomllib  # noqa: E402
 from pathlib import Path  # noqa: E402
 
@@ -95,7 +93,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 import skfem_belt as sb  # noqa: E402
 from skfem_belt.overrides import apply_overrides  # noqa: E402
-from machine import describe  # noqa: E402
+from studies import (changed_files, elapsed, log, machine, package_files,  # noqa: E402
+                     package_hash, plain, read_columns, read_meta, run_variant, run_variants,
+                     table, write_columns)
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -103,6 +103,7 @@ ELEMENTS = ("transport", "standard")
 SCENES = {"transport": ROOT / "examples" / "paper_belt_drive_ale.toml",
           "standard": ROOT / "examples" / "paper_belt_drive_standard.toml"}
 SCENE_TEXT = {e: p.read_text() for e, p in SCENES.items()}     # read once: see the docstring
+SCENE_DATA = {e: tomllib.loads(text) for e, text in SCENE_TEXT.items()}
 # [mesh] tables by label; None keeps the scene's mesh file
 MESHES = {"transport": {"paper": None,
                         "fine": {"contact_size": 0.01, "span_size": 0.0525},
@@ -141,44 +142,22 @@ QUICK = dict(
     references=reference_plan(5e-4),
     sweeps=[("transport", "paper", 4e-3), ("standard", "paper", 1e-3)])
 
-_T0 = time.perf_counter()
-LOAD_START = os.getloadavg()
-
-
-def log(message):
-    print(f"[{time.perf_counter() - _T0:7.1f} s] {message}", file=sys.stderr, flush=True)
-
-
-def package_files():
-    """{path: sha1} of the package's Python sources (the code a cached reference was made with)."""
-    return {path.relative_to(ROOT).as_posix(): hashlib.sha1(path.read_bytes()).hexdigest()[:12]
-            for path in sorted((ROOT / "skfem_belt").rglob("*.py"))}
-
-
-def package_hash(files=None):
-    files = package_files() if files is None else files
-    return hashlib.sha1(json.dumps(files, sort_keys=True).encode()).hexdigest()[:12]
-
-
 PACKAGE_FILES = package_files()
 PACKAGE_HASH = package_hash(PACKAGE_FILES)
 
 
 # ---- scenes and runs ---------------------------------------------------------------------------
 
-def scene_data(element, mesh="paper", dt=None, t_end=None, stress_free=None, friction=None):
-    """The scene's TOML as a dict with the given changes (None: the scene's own value), set
-    as ``skfem-belt run --set`` sets them."""
-    table = MESHES[element][mesh]
-    changes = {"mesh": dict(table) if table is not None else None, "analysis.dt": dt,
-               "analysis.t_end": t_end, "path.stress_free": stress_free,
-               "contact.friction": friction}
-    return apply_overrides(tomllib.loads(SCENE_TEXT[element]),
-                           [(key, value) for key, value in changes.items() if value is not None])
+def variant(element, mesh="paper", dt=None, t_end=None, stress_free=None, friction=None):
+    """The changes to the element's scene (None: the scene's own value), as ``skfem-belt
+    run --set`` sets them."""
+    changes = {"mesh": MESHES[element][mesh], "analysis.dt": dt, "analysis.t_end": t_end,
+               "path.stress_free": stress_free, "contact.friction": friction}
+    return {key: value for key, value in changes.items() if value is not None}
 
 
 def scene_setting(element, table, key, default=None):
-    return tomllib.loads(SCENE_TEXT[element]).get(table, {}).get(key, default)
+    return SCENE_DATA[element].get(table, {}).get(key, default)
 
 
 def committed(element):
@@ -186,91 +165,90 @@ def committed(element):
     return "paper", scene_setting(element, "analysis", "dt")
 
 
-def make_scene(data, element):
-    return sb.Scene.from_dict(data, source=SCENES[element])
-
-
-def config(data, element):
+def config(element, changes):
     """What defines a run (compared when cached references are reused)."""
+    data = apply_overrides(copy.deepcopy(SCENE_DATA[element]), changes.items())
     keep = ("belt", "pulley", "path", "mesh", "contact", "gravity", "transport", "analysis")
     return json.loads(json.dumps({"element": element, **{k: data.get(k) for k in keep}}))
+
+
+@functools.cache
+def kinks(element):
+    """Times where the scene's prescribed functions have kinks (the steps land on them)."""
+    return tuple(sb.build_model(sb.Scene.from_dict(SCENE_DATA[element], SCENES[element]))
+                 .breakpoints())
 
 
 def run_name(element, mesh, dt, suffix=""):
     return f"{element}_{mesh}_dt{dt:g}{suffix}"
 
 
-def read_history(path, columns=("t", "dt", "newton_iterations", "driven.omega",
-                                "tangential_displacement")):
-    with open(path) as f:
-        rows = list(csv.DictReader(f))
-    return {k: np.array([float(r[k]) for r in rows]) for k in columns if rows and k in rows[0]}
+def case(element, mesh, dt, t_end, repeats=1, suffix="", stress_free=None, friction=None):
+    """A dynamic run of the element's scene with the given changes, timed ``repeats`` times."""
+    return dict(name=run_name(element, mesh, dt, suffix), element=element, mesh=mesh, dt=dt,
+                t_end=t_end, repeats=repeats, stress_free=stress_free, friction=friction)
 
 
-def run_once(scene, workdir):
-    """One ``sb.run`` into a temporary folder (deleted): wall, CPU, result, failure, history."""
-    out = Path(tempfile.mkdtemp(prefix="run_", dir=workdir))
-    try:
-        load = os.getloadavg()[0]
-        c0, t0 = time.process_time(), time.perf_counter()
-        try:
-            result, failure = sb.run(scene, out=out), None
-        except sb.AnalysisFailed as err:
-            result, failure = err.result, str(err)
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        history = read_history(out / "history.csv") if (out / "history.csv").exists() else {}
-        return dict(wall=wall, cpu=cpu, load=load, result=result, failure=failure,
-                    history=history)
-    finally:
-        shutil.rmtree(out, ignore_errors=True)
+def run_cases(cases, workdir):
+    """The records of ``cases`` (see ``case``), each element's cases in one study (a run
+    taking over a minute is not repeated)."""
+    records = {}
+    for element in ELEMENTS:
+        mine = [c for c in cases if c["element"] == element]
+        changes = [variant(element, c["mesh"], c["dt"], c["t_end"], c["stress_free"],
+                           c["friction"]) for c in mine]
+        runs = run_variants(SCENE_DATA[element], changes, workdir,
+                            repeats=[c["repeats"] for c in mine], repeat_below=SINGLE_RUN_ABOVE,
+                            tables=("history", "profile", "nodes"))
+        for c, change, tries in zip(mine, changes, runs):
+            records[c["name"]] = record(c, change, tries)
+    return [records[c["name"]] for c in cases]
 
 
-def run_case(name, element, mesh, dt, t_end, repeats, workdir, stress_free=None, friction=None):
-    """A dynamic run of the scene with the given changes, timed ``repeats`` times."""
-    data = scene_data(element, mesh, dt, t_end, stress_free, friction)
-    scene = make_scene(data, element)
-    runs = []
-    for i in range(repeats):
-        r = run_once(scene, workdir)
-        runs.append(r)
-        if r["failure"] or (i == 0 and r["wall"] > SINGLE_RUN_ABOVE):
-            break
+def record(c, changes, runs):
+    """The numbers of one case from its timed runs (the first one's outputs)."""
+    name, element, dt, t_end = c["name"], c["element"], c["dt"], c["t_end"]
     first = runs[0]
-    result, h = first["result"], first["history"]
-    summary = result.summary
+    if first.summary is None:                # a scene this benchmark got wrong
+        raise SystemExit(f"{name}: {first.message}")
+    summary, h = first.summary, history_of(first)
     stats = summary["stats"]
     steps = int(summary.get("steps", 0))
-    stops = np.array(sorted(set(result.model.breakpoints()) | {t_end}))
+    stops = np.array(sorted(set(kinks(element)) | {t_end}))
     at_stop = np.any(np.abs(h["t"][:, None] - stops[None, :]) < 1e-9, axis=1)
     short = (h["dt"] < 0.99 * dt) & (h["dt"] > 0) & ~at_stop
-    same = [r for r in runs[1:] if len(r["history"].get("t", [])) == len(h["t"])]
+    same = [history_of(r) for r in runs[1:]]
+    same = [other for other in same if len(other.get("t", [])) == len(h["t"])]
+    solves = [r.summary.get("wall_time_s", np.nan) for r in runs]
     rec = dict(
-        name=name, element=element, mesh=mesh, dt=dt, t_end=t_end, stress_free=stress_free,
-        friction=friction, config=config(data, element), package=PACKAGE_HASH,
-        package_files=PACKAGE_FILES,
-        elements=int(result.model.mesh.n_elements),
-        walls=[r["wall"] for r in runs], cpus=[r["cpu"] for r in runs],
-        solves=[r["result"].summary.get("wall_time_s", np.nan) for r in runs],
-        loads=[r["load"] for r in runs],
-        wall=statistics.median(r["wall"] for r in runs),
-        cpu=statistics.median(r["cpu"] for r in runs),
-        solve=statistics.median(r["result"].summary.get("wall_time_s", np.nan) for r in runs),
-        converged=first["failure"] is None, failure=first["failure"],
+        name=name, element=element, mesh=c["mesh"], dt=dt, t_end=t_end,
+        stress_free=c["stress_free"], friction=c["friction"], config=config(element, changes),
+        package=PACKAGE_HASH, package_files=PACKAGE_FILES,
+        # the belt is a closed loop: as many elements as nodes
+        elements=len(first.column("nodes", "x")),
+        walls=[r.wall for r in runs], cpus=[r.cpu for r in runs], solves=solves,
+        loads=[r.load for r in runs],
+        wall=statistics.median(r.wall for r in runs),
+        cpu=statistics.median(r.cpu for r in runs), solve=statistics.median(solves),
+        converged=first.finished, failure=first.message,
         t_reached=float(summary.get("t", h["t"][-1] if len(h.get("t", [])) else 0.0)),
         steps=steps, iterations=int(summary.get("newton_iterations", 0)),
         cut_steps=int(np.count_nonzero(short)), rejected=stats["rejected_steps"],
         newton_failures=stats["rejections"].get("newton", 0),
         unsettled_rejected=stats["rejections"].get("unsettled", 0), stats=stats,
-        repeat_difference=max((float(np.max(np.abs(r["history"]["driven.omega"]
-                                                   - h["driven.omega"]))) for r in same),
-                              default=None),
-        history=h, profile={k: np.asarray(result.profile[k]) for k in PROFILE_COLUMNS})
+        repeat_difference=max((float(np.max(np.abs(other["driven.omega"] - h["driven.omega"])))
+                               for other in same), default=None),
+        history=h, profile={k: first.column("profile", k) for k in PROFILE_COLUMNS})
     log(f"  {name}: {rec['elements']} elements, dt = {dt:g}: sb.run {rec['wall']:.2f} s "
         f"({', '.join(f'{w:.2f}' for w in rec['walls'])}), {steps} steps, "
         f"{rec['iterations']} iterations, {rec['rejected']} rejected "
         f"({rec['unsettled_rejected']} unsettled)"
         + ("" if rec["converged"] else f", STOPPED at t = {rec['t_reached']:.4g}: {rec['failure']}"))
     return rec
+
+
+def history_of(run):
+    return {k: run.column("history", k) for k in HISTORY_COLUMNS if k in run.tables["history"]}
 
 
 # ---- reference cache ---------------------------------------------------------------------------
@@ -284,30 +262,6 @@ HISTORY_COLUMNS = ("t", "dt", "newton_iterations", "driven.omega", "tangential_d
 PROFILE_COLUMNS = ("x", "rx", "ry", "axial_force")
 
 
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(type(x))
-
-
-def _write_table(path, meta, columns, names):
-    data = np.column_stack([columns[n] for n in names])
-    with open(path, "w") as f:
-        f.write("# " + json.dumps(meta, default=_json_default) + "\n")
-        f.write(",".join(names) + "\n")
-        np.savetxt(f, data, delimiter=",", fmt="%.12g")
-
-
-def _read_table(path):
-    with open(path) as f:
-        meta = json.loads(f.readline()[2:])
-        names = f.readline().strip().split(",")
-        data = np.loadtxt(f, delimiter=",", ndmin=2)
-    return meta, {n: data[:, i] for i, n in enumerate(names)}
-
-
 def reference_files(out, name):
     return (out / f"belt_drive_reference_{name}.csv",
             out / f"belt_drive_reference_{name}_profile.csv")
@@ -315,26 +269,23 @@ def reference_files(out, name):
 
 def save_reference(out, rec):
     history, profile = reference_files(out, rec["name"])
-    _write_table(history, {k: rec[k] for k in META_KEYS}, rec["history"],
-                 [c for c in HISTORY_COLUMNS if c in rec["history"]])
-    _write_table(profile, {"name": rec["name"], "t": rec["t_reached"]}, rec["profile"],
-                 PROFILE_COLUMNS)
+    write_columns(history, {k: rec[k] for k in META_KEYS}, rec["history"],
+                  [c for c in HISTORY_COLUMNS if c in rec["history"]])
+    write_columns(profile, {"name": rec["name"], "t": rec["t_reached"]}, rec["profile"],
+                  PROFILE_COLUMNS)
 
 
 def load_reference(out, name, wanted):
     history, profile = reference_files(out, name)
     if not (history.exists() and profile.exists()):
         return None
-    meta, h = _read_table(history)
+    meta = read_meta(history)
     if wanted != meta.get("config"):
         log(f"  {name}: the cached reference was made from other scene tables: recomputing")
         return None
-    _, p = _read_table(profile)
-    rec = dict(meta, name=name, history=h, profile=p, cached=True, repeat_difference=None,
-               stress_free=None, friction=None)
-    theirs = meta.get("package_files") or {}
-    rec["package_diff"] = sorted(f for f in set(theirs) | set(PACKAGE_FILES)
-                                 if theirs.get(f) != PACKAGE_FILES.get(f))
+    rec = dict(meta, name=name, history=read_columns(history), profile=read_columns(profile),
+               cached=True, repeat_difference=None, stress_free=None, friction=None,
+               package_diff=changed_files(meta.get("package_files"), PACKAGE_FILES))
     log(f"  {name}: reused {history.name} (computed in {rec['wall']:.1f} s"
         + (f"; package sources differ from this one in {', '.join(rec['package_diff'])})"
            if rec["package_diff"] else ", same package sources)"))
@@ -469,30 +420,20 @@ def stationary_attempts():
 
 
 def stationary_study(workdir, repeats):
+    attempts = stationary_attempts()
+    runs = run_variants(SCENE_DATA["transport"], [stationary_variant(*a) for a in attempts],
+                        workdir, repeats=repeats)
     rows = []
-    for friction, passes, stress_free in stationary_attempts():
-        data = scene_data("transport", stress_free=stress_free, friction=friction)
-        analysis = data["analysis"]
-        for key in ("t_end", "dt", "dt_min", "dt_max", "scheme", "rho_inf", "beta", "gamma",
-                    "output_every", "history_every", "initial", "initial_state"):
-            analysis.pop(key, None)
-        analysis["kind"] = "stationary"
-        analysis["active_set_passes"] = passes
-        data["pulley"][1]["load_torque"] = LOAD_TORQUE
-        scene = make_scene(data, "transport")
-        walls, solves, last = [], [], None
-        for _ in range(repeats):
-            last = run_once(scene, workdir)
-            walls.append(last["wall"])
-            solves.append(last["result"].summary.get("wall_time_s", np.nan))
-            if last["failure"]:
-                break
-        s = last["result"].summary
+    for (friction, passes, stress_free), tries in zip(attempts, runs):
+        last = tries[-1]
+        s = last.summary or {}
         driven = s.get("pulleys", {}).get("driven", {})
         torque = driven.get("torque")
         row = dict(friction=friction, passes=passes, stress_free=stress_free,
-                   converged=last["failure"] is None, failure=last["failure"],
-                   wall=statistics.median(walls), walls=walls, solve=statistics.median(solves),
+                   converged=last.finished, failure=last.message,
+                   wall=statistics.median(r.wall for r in tries), walls=[r.wall for r in tries],
+                   solve=statistics.median((r.summary or {}).get("wall_time_s", np.nan)
+                                           for r in tries),
                    iterations=s.get("newton_iterations"), omega=driven.get("omega"),
                    torque=torque, v0=s.get("v0"),
                    balanced=bool(torque is not None
@@ -504,17 +445,22 @@ def stationary_study(workdir, repeats):
     return rows
 
 
-# ---- machine -----------------------------------------------------------------------------------
-
-def machine():
-    return describe(("skfem_belt", "examples"))
+def stationary_variant(friction, passes, stress_free):
+    """The transport scene as a stationary analysis with the driven pulley loaded: its
+    [analysis] table without the time integration keys."""
+    analysis = {k: v for k, v in SCENE_DATA["transport"]["analysis"].items() if k not in (
+        "t_end", "dt", "dt_min", "dt_max", "scheme", "rho_inf", "beta", "gamma",
+        "output_every", "history_every", "initial", "initial_state")}
+    return {"analysis": dict(analysis, kind="stationary", active_set_passes=passes),
+            "pulley.driven.load_torque": LOAD_TORQUE, **variant(
+                "transport", stress_free=stress_free, friction=friction)}
 
 
 def warm_up(workdir):
     """Compile the numba kernels and import the plotting stack before anything is timed."""
     for element in ELEMENTS:
         dt = committed(element)[1]
-        run_once(make_scene(scene_data(element, dt=dt, t_end=10 * dt), element), workdir)
+        run_variant(SCENE_DATA[element], variant(element, dt=dt, t_end=10 * dt), workdir)
 
 
 # ---- plot --------------------------------------------------------------------------------------
@@ -606,23 +552,22 @@ def f_or(x, fmt, missing="-"):
 
 def sweep_table(recs, errors, cross, finest, plan):
     times = plan["times"]
-    head = ("| elements | dt [s] | sb.run wall [s] | runs | CPU [s] | time loop [s] | steps | "
-            "Newton it. | it./step | cut | rejected | of them unsettled | max err [rad/s] | "
-            "at t [s] | " + " | ".join(f"err({T:g})" for T in times)
-            + " | late-mean err | max err vs finest mesh | max err vs other element's ref |")
-    lines = [head, "|" + " --- |" * (head.count("|") - 1)]
+    headers = (["elements", "dt [s]", "sb.run wall [s]", "runs", "CPU [s]", "time loop [s]",
+                "steps", "Newton it.", "it./step", "cut", "rejected", "of them unsettled",
+                "max err [rad/s]", "at t [s]"] + [f"err({T:g})" for T in times]
+               + ["late-mean err", "max err vs finest mesh", "max err vs other element's ref"])
+    rows = []
     for r in recs:
         e = errors[r["name"]]
         status = "" if r["converged"] else f" (stopped at {r['t_reached']:.3g} s)"
-        lines.append(
-            f"| {r['elements']} | {r['dt']:g} | {r['wall']:.2f}{status} | {len(r['walls'])} | "
-            f"{r['cpu']:.2f} | {r['solve']:.2f} | {r['steps']} | {r['iterations']} | "
-            f"{r['iterations'] / max(r['steps'], 1):.1f} | {r['cut_steps']} | {r['rejected']} | "
-            f"{r['unsettled_rejected']} | {e['max']:.2e} | {e['t_max']:.3f} | "
-            + " | ".join(f_or(e["at"][T], "+.1e") for T in times)
-            + f" | {f_or(e['late'], '+.1e')} | {finest[r['name']]['max']:.2e} | "
-            f"{cross[r['name']]['max']:.3f} |")
-    return "\n".join(lines)
+        rows.append([r["elements"], f"{r['dt']:g}", f"{r['wall']:.2f}{status}", len(r["walls"]),
+                     f"{r['cpu']:.2f}", f"{r['solve']:.2f}", r["steps"], r["iterations"],
+                     f"{r['iterations'] / max(r['steps'], 1):.1f}", r["cut_steps"],
+                     r["rejected"], r["unsettled_rejected"], f"{e['max']:.2e}",
+                     f"{e['t_max']:.3f}"] + [f_or(e["at"][T], "+.1e") for T in times]
+                    + [f_or(e["late"], "+.1e"), f"{finest[r['name']]['max']:.2e}",
+                       f"{cross[r['name']]['max']:.3f}"])
+    return table(headers, rows, align="---")
 
 
 def cheapest(recs, errors, tol):
@@ -660,25 +605,23 @@ def profile_section(stats, history, what):
              f"{stats['newton_iterations']} Newton iterations ({n / steps:.2f} per step), "
              f"{stats['evaluations']} evaluations ({stats['evaluations'] / steps:.2f} per step), "
              f"{stats['jacobians']} Jacobians of which {stats['factorizations']} factorised.\n",
-             "| part | s | ms per iteration | share |", "|---|---|---|---|"]
-    lines += [f"| {k} | {v:.3f} | {1e3 * v / n:.3f} | {v / stats['wall_time_s']:.0%} |"
-              for k, v in parts.items()]
+             table(["part", "s", "ms per iteration", "share"],
+                   [[k, f"{v:.3f}", f"{1e3 * v / n:.3f}", f"{v / stats['wall_time_s']:.0%}"]
+                    for k, v in parts.items()], align="---")]
     t, it = history["t"], history["newton_iterations"]
+    windows = [(a, b, (t > a) & (t <= b + 1e-12)) for a, b in ITERATION_WINDOWS]
     lines += ["", "Newton iterations per step over time:", "",
-              "| window [s] | steps | iterations per step |", "|---|---|---|"]
-    for a, b in ITERATION_WINDOWS:
-        keep = (t > a) & (t <= b + 1e-12)
-        if np.any(keep):
-            lines.append(f"| {a:g}-{b:g} | {int(keep.sum())} | {it[keep].mean():.2f} |")
-    lines.append("")
+              table(["window [s]", "steps", "iterations per step"],
+                    [[f"{a:g}-{b:g}", int(keep.sum()), f"{it[keep].mean():.2f}"]
+                     for a, b, keep in windows if np.any(keep)], align="---"), ""]
     return lines
 
 
 def print_profile(run_dir):
     """``--profile RUN_DIR``: the profile section of a finished run of the transport scene."""
     summary = json.loads((run_dir / "summary.json").read_text())
-    print("\n".join(profile_section(summary["stats"], read_history(run_dir / "history.csv"),
-                                    f"the run in {run_dir}")))
+    history = read_columns(run_dir / "history.csv", HISTORY_COLUMNS)
+    print("\n".join(profile_section(summary["stats"], history, f"the run in {run_dir}")))
 
 
 def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, errors, cross,
@@ -766,31 +709,28 @@ def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, err
     w("")
 
     w("## 1. References and how converged they are\n")
-    w("| run | role | elements | dt [s] | wall [s] | steps | Newton it. | rejected | of them "
-      "unsettled | " + " | ".join(f"omega({T:g})" for T in plan["times"])
-      + f" | mean {plan['late'][0]:g}-{plan['late'][1]:g} s | cached |")
-    w("|" + " --- |" * (11 + len(plan["times"])))
+    rows = []
     for name, r in refs.items():
         role = ("reference" if reference[r["element"]] is r else
                 next(c["role"] for c in ref_checks if c["name"] == name))
-        w(f"| {name} | {role} | {r['elements']} | {r['dt']:g} | {r['wall']:.1f} | {r['steps']} | "
-          f"{r['iterations']} | {r['rejected']} | {r['unsettled_rejected']} | "
-          + " | ".join(f"{omega_at(r, T):.4f}" if T <= r["t_reached"] + 1e-12 else "-"
-                       for T in plan["times"])
-          + f" | {window_mean(r, *plan['late']):.4f} | "
-          + ("no" if not r.get("cached") else "yes" if not r.get("package_diff") else
-             f"yes, by an earlier version ({len(r['package_diff'])} package files differ)")
-          + " |")
+        cached = ("no" if not r.get("cached") else "yes" if not r.get("package_diff") else
+                  f"yes, by an earlier version ({len(r['package_diff'])} package files differ)")
+        rows.append([name, role, r["elements"], f"{r['dt']:g}", f"{r['wall']:.1f}", r["steps"],
+                     r["iterations"], r["rejected"], r["unsettled_rejected"]]
+                    + [f"{omega_at(r, T):.4f}" if T <= r["t_reached"] + 1e-12 else "-"
+                       for T in plan["times"]]
+                    + [f"{window_mean(r, *plan['late']):.4f}", cached])
+    w(table(["run", "role", "elements", "dt [s]", "wall [s]", "steps", "Newton it.", "rejected",
+             "of them unsettled"] + [f"omega({T:g})" for T in plan["times"]]
+            + [f"mean {plan['late'][0]:g}-{plan['late'][1]:g} s", "cached"], rows, align="---"))
     w("")
     w("Differences of omega_driven [rad/s], check minus reference: max over the whole run on the "
       "union of output times, at the report times, and of the late mean.\n")
-    w("| reference | check | change | max diff | at t [s] | "
-      + " | ".join(f"diff({T:g})" for T in plan["times"]) + " | late-mean diff |")
-    w("|" + " --- |" * (6 + len(plan["times"])))
-    for c in ref_checks:
-        w(f"| {reference[c['reference']]['name']} | {c['name']} | {c['role']} | {c['max']:.2e} | "
-          f"{c['t_max']:.3f} | " + " | ".join(f_or(c["at"][T], "+.1e") for T in plan["times"])
-          + f" | {f_or(c['late'], '+.1e')} |")
+    w(table(["reference", "check", "change", "max diff", "at t [s]"]
+            + [f"diff({T:g})" for T in plan["times"]] + ["late-mean diff"],
+            [[reference[c["reference"]]["name"], c["name"], c["role"], f"{c['max']:.2e}",
+              f"{c['t_max']:.3f}"] + [f_or(c["at"][T], "+.1e") for T in plan["times"]]
+             + [f_or(c["late"], "+.1e")] for c in ref_checks], align="---"))
     w("")
     for e in ELEMENTS:
         by = {c["role"]: c for c in ref_checks if c["reference"] == e}
@@ -847,15 +787,15 @@ def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, err
       f"{args.stationary_repeats} where it converges.  In a stationary state the belt's torque "
       f"on the driven pulley equals the load (one of the stationary equations): the `torque = "
       f"load` column checks it.\n")
-    w("| friction | active-set passes | stress_free | result | wall [s] | solve [s] | Newton it. | "
-      "omega_driven [rad/s] | belt torque on driven [N m] | torque = load | v0 [m/s] |")
-    w("|" + " --- |" * 11)
-    for s in stationary:
-        result = "converged" if s["converged"] else f"failed: {s['failure'][:220]}"
-        w(f"| {s['friction']} | {s['passes']} | {s['stress_free']} | {result} | {s['wall']:.2f} | "
-          f"{f_or(s['solve'], '.2f')} | {s['iterations']} | {f_or(s['omega'], '.5f')} | "
-          f"{f_or(s['torque'], '.4f')} | "
-          f"{('yes' if s['balanced'] else 'NO') if s['converged'] else '-'} | {f_or(s['v0'], '.5f')} |")
+    w(table(["friction", "active-set passes", "stress_free", "result", "wall [s]", "solve [s]",
+             "Newton it.", "omega_driven [rad/s]", "belt torque on driven [N m]",
+             "torque = load", "v0 [m/s]"],
+            [[s["friction"], s["passes"], s["stress_free"],
+              "converged" if s["converged"] else f"failed: {s['failure'][:220]}",
+              f"{s['wall']:.2f}", f_or(s["solve"], ".2f"), s["iterations"],
+              f_or(s["omega"], ".5f"), f_or(s["torque"], ".4f"),
+              ("yes" if s["balanced"] else "NO") if s["converged"] else "-", f_or(s["v0"], ".5f")]
+             for s in stationary], align="---"))
     w("")
     own = stationary[0]
     good = next((s for s in stationary if s["converged"] and s["balanced"]), None)
@@ -888,15 +828,15 @@ def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, err
       f"forces [N]: mean axial force in the middle 60 % of the lower / upper span at t = "
       f"{t_end:g} s (located by position).  The variants change only the named setting of both "
       f"scenes (paper meshes, the scenes' steps, one run each).\n")
-    w("| pair | max diff on ramp | at t [s] | max diff 0-t_end | late mean standard | "
-      "late mean transport | late-mean diff | spans standard (lower / upper) | spans transport | "
-      "max axial force diff along the belt [N] |")
-    w("|" + " --- |" * 10)
-    for a in agreement:
-        w(f"| {a['label']} | {a['ramp']:.3f} | {a['ramp_t']:.3f} | {a['all']:.3f} | "
-          f"{a['late_standard']:.4f} | {a['late_transport']:.4f} | {a['late_diff']:+.4f} | "
-          f"{a['spans_standard'][0]:.1f} / {a['spans_standard'][1]:.1f} | "
-          f"{a['spans_transport'][0]:.1f} / {a['spans_transport'][1]:.1f} | {a['force']:.1f} |")
+    w(table(["pair", "max diff on ramp", "at t [s]", "max diff 0-t_end", "late mean standard",
+             "late mean transport", "late-mean diff", "spans standard (lower / upper)",
+             "spans transport", "max axial force diff along the belt [N]"],
+            [[a["label"], f"{a['ramp']:.3f}", f"{a['ramp_t']:.3f}", f"{a['all']:.3f}",
+              f"{a['late_standard']:.4f}", f"{a['late_transport']:.4f}",
+              f"{a['late_diff']:+.4f}",
+              f"{a['spans_standard'][0]:.1f} / {a['spans_standard'][1]:.1f}",
+              f"{a['spans_transport'][0]:.1f} / {a['spans_transport'][1]:.1f}",
+              f"{a['force']:.1f}"] for a in agreement], align="---"))
     w("")
     scene_force = {e: force_difference(scene[e]["profile"], reference[e]["profile"])
                    for e in ELEMENTS}
@@ -913,13 +853,11 @@ def write_report(path, png, plan, info, refs, reference, ref_checks, sweeps, err
     w("Configuration drift of the transport element (`tangential_displacement` of history.csv: "
       "the mean displacement of the nodes along their reference tangents, i.e. how far the "
       "configuration has moved through the mesh):\n")
-    w("| run | elements | dt [s] | at t_end [mm] | max over the run [mm] |")
-    w("| --- | --- | --- | --- | --- |")
-    for r in [r for r in refs.values() if r["element"] == "transport"] + [
-            r for r in sweeps + variants if r["element"] == "transport"]:
-        end, most = drift(r)
-        if end is not None:
-            w(f"| {r['name']} | {r['elements']} | {r['dt']:g} | {1e3 * end:+.3f} | {1e3 * most:.3f} |")
+    drifts = [(r, *drift(r)) for r in list(refs.values()) + sweeps + variants
+              if r["element"] == "transport"]
+    w(table(["run", "elements", "dt [s]", "at t_end [mm]", "max over the run [mm]"],
+            [[r["name"], r["elements"], f"{r['dt']:g}", f"{1e3 * end:+.3f}", f"{1e3 * most:.3f}"]
+             for r, end, most in drifts if end is not None], align="---"))
     w("")
     w("## Reading\n")
     for text in reading(sweeps, errors, target, standard):
@@ -1015,36 +953,38 @@ def main(argv=None):
     for e in ELEMENTS:                                   # the scenes' own steps are always run
         if (e, *committed(e)) not in sweep_plan:
             sweep_plan.append((e, *committed(e)))
-    info = machine()                       # the commit the runs start from
+    info = machine(("skfem_belt", "examples"))      # the commit the runs start from
     workdir = Path(tempfile.mkdtemp(prefix="belt_drive_"))
     try:
         log(f"warm-up (numba compilation, imports); package {PACKAGE_HASH}")
         warm_up(workdir)
 
         log("references")
-        refs, reference, ref_checks = {}, {}, []
+        refs, reference, ref_checks, todo = {}, {}, [], []
         for e in ELEMENTS:
             spec = plan["references"][e]
-            for mesh, dt, role in [(*spec["reference"], "reference")] + spec["checks"]:
+            for mesh, dt, _ in [(*spec["reference"], "reference")] + spec["checks"]:
                 name = run_name(e, mesh, dt)
-                rec = (load_reference(args.out, name, config(scene_data(e, mesh, dt, t_end), e))
-                       if args.reuse_references else None)
-                if rec is None:
-                    rec = run_case(name, e, mesh, dt, t_end, 1, workdir)
-                    save_reference(args.out, rec)
-                refs[name] = rec
-                if role == "reference":
-                    reference[e] = rec
-                else:
-                    ref_checks.append(dict(reference=e, name=name, role=role,
-                                           **compare(rec, reference[e], plan)))
+                refs[name] = (load_reference(args.out, name,
+                                             config(e, variant(e, mesh, dt, t_end)))
+                              if args.reuse_references else None)
+                if refs[name] is None:
+                    todo.append(case(e, mesh, dt, t_end))
+        for rec in run_cases(todo, workdir):
+            save_reference(args.out, rec)
+            refs[rec["name"]] = rec
+        for e in ELEMENTS:
+            spec = plan["references"][e]
+            reference[e] = refs[run_name(e, *spec["reference"])]
+            for mesh, dt, role in spec["checks"]:
+                name = run_name(e, mesh, dt)
+                ref_checks.append(dict(reference=e, name=name, role=role,
+                                       **compare(refs[name], reference[e], plan)))
 
         log("sweeps")
-        sweeps = []
-        for e, mesh, dt in sweep_plan:
-            repeats = (max(3, args.repeats) if e == "transport" and (mesh, dt) == committed(e)
-                       and not args.quick else args.repeats)
-            sweeps.append(run_case(run_name(e, mesh, dt), e, mesh, dt, t_end, repeats, workdir))
+        sweeps = run_cases([case(e, mesh, dt, t_end, repeats=(
+            max(3, args.repeats) if e == "transport" and (mesh, dt) == committed(e)
+            and not args.quick else args.repeats)) for e, mesh, dt in sweep_plan], workdir)
         finest_check = {e: refs[run_name(e, *plan["references"][e]["checks"][-1][:2])]
                         for e in ELEMENTS}
         other = {"transport": "standard", "standard": "transport"}
@@ -1056,16 +996,15 @@ def main(argv=None):
         stationary = stationary_study(workdir, args.stationary_repeats)
 
         log("standard against transport: the other stress-free configuration and friction law")
-        variants, pairs = [], []
-        for setting, values in (("stress_free", {e: other_stress_free(e) for e in ELEMENTS}),
-                                ("friction", {e: other_friction(e) for e in ELEMENTS})):
-            runs = {}
-            for e in ELEMENTS:
-                mesh, dt = committed(e)
-                runs[e] = run_case(run_name(e, mesh, dt, f"_{setting}_{values[e]}"), e, mesh, dt,
-                                   t_end, 1, workdir, **{setting: values[e]})
-                variants.append(runs[e])
-            pairs.append((f"{setting} = {values['transport']} (paper meshes)", runs))
+        settings = (("stress_free", {e: other_stress_free(e) for e in ELEMENTS}),
+                    ("friction", {e: other_friction(e) for e in ELEMENTS}))
+        variants = run_cases([case(e, *committed(e), t_end, suffix=f"_{setting}_{values[e]}",
+                                   **{setting: values[e]})
+                              for setting, values in settings for e in ELEMENTS], workdir)
+        named = {r["name"]: r for r in variants}
+        pairs = [(f"{setting} = {values['transport']} (paper meshes)",
+                  {e: named[run_name(e, *committed(e), f"_{setting}_{values[e]}")]
+                   for e in ELEMENTS}) for setting, values in settings]
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
 
@@ -1095,31 +1034,31 @@ def main(argv=None):
 
     png = args.out / "belt_drive.png"
     write_plot(png, sweeps, reference, errors, scenes, plan)
-    info.update(load_start=LOAD_START, load_end=os.getloadavg(), package_start=PACKAGE_HASH,
+    info.update(load_end=os.getloadavg(), package_start=PACKAGE_HASH,
                 package_end=package_hash())
-    elapsed = time.perf_counter() - _T0
+    seconds = elapsed()
     md = args.out / "belt_drive.md"
     write_report(md, png, plan, info, refs, reference, ref_checks, sweeps, errors, cross, finest,
-                 stationary, agreement, variants, args, elapsed)
+                 stationary, agreement, variants, args, seconds)
 
     def slim(rec):
         return {k: rec[k] for k in META_KEYS if k in rec}
 
-    def plain(c):
+    def without_series(c):
         return {k: v for k, v in c.items() if k != "series"}
 
     numbers = dict(
         machine=info, plan=plan, scenes={e: SCENE_TEXT[e] for e in ELEMENTS},
         references={k: slim(v) for k, v in refs.items()},
         reference={e: r["name"] for e, r in reference.items()},
-        reference_checks=[plain(c) for c in ref_checks],
-        sweeps=[dict(slim(r), error=plain(errors[r["name"]]),
+        reference_checks=[without_series(c) for c in ref_checks],
+        sweeps=[dict(slim(r), error=without_series(errors[r["name"]]),
                      error_finest_mesh=finest[r["name"]]["max"],
                      error_other_reference=cross[r["name"]]["max"],
                      drift=drift(r)[0] if r["element"] == "transport" else None) for r in sweeps],
         stationary=stationary, agreement=agreement, variants=[slim(r) for r in variants],
-        elapsed=elapsed, quick=args.quick)
-    (args.out / "belt_drive.json").write_text(json.dumps(numbers, indent=1, default=_json_default))
+        elapsed=seconds, quick=args.quick)
+    (args.out / "belt_drive.json").write_text(json.dumps(numbers, indent=1, default=plain))
     log(f"wrote {md}, {png} and {args.out / 'belt_drive.json'}")
 
 

@@ -10,6 +10,7 @@ independent run (a shorter step, a finer mesh, the converged reference of
 benchmarks/belt_drive.py, the stationary analysis against a long dynamic run).  The first
 variant is the case; the others are its references.  A case also names the warnings that are
 due (a near-critical speed, an initial penetration) and those that would be false alarms.
+A case's variants run as one study (``sb.sweep`` in this process, ``benchmarks/studies.py``).
 
 Verdicts (strict):
 - right: every run finished, the check holds, and every warning that is due was given;
@@ -30,9 +31,7 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_name, "1")
 
 import argparse  # noqa: E402
-import csv  # noqa: E402
 import json  # noqa: E402
-import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 import tomllib  # noqa: E402
@@ -41,8 +40,8 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import skfem_belt as sb  # noqa: E402
 from machine import commit  # noqa: E402
+from studies import log, read_columns, run_variants, table  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -75,31 +74,6 @@ OVERSIZED = "time step too long"
 
 
 @dataclass
-class Outcome:
-    """One run: its summary (None if it raised before writing one), the message of a stop,
-    whether that stop was clean, the wall time and the csv tables it wrote."""
-    summary: dict
-    message: str
-    clean: bool
-    wall: float
-    tables: dict
-
-    @property
-    def finished(self):
-        return self.message is None
-
-    @property
-    def warnings(self):
-        return (self.summary or {}).get("warnings", [])
-
-    def column(self, table, name):
-        return np.array([float(row[name]) for row in self.tables[table]])
-
-    def pulley(self, name, what):
-        return self.summary["pulleys"][name][what]
-
-
-@dataclass
 class Case:
     name: str
     group: str                        # the issue's heading
@@ -120,39 +94,17 @@ class Case:
         return table.get("kind", "static")
 
 
-def read_csv(path):
-    with open(path, newline="") as f:
-        return list(csv.DictReader(row for row in f if not row.startswith("#")))
-
-
-def scene_of(path, overrides):
-    data = tomllib.loads(path.read_text())
-    for key, value in overrides.items():      # whole tables first: keys inside them follow
-        if "." not in key:
-            data[key] = value
-    return sb.Scene.from_dict(data, source=path,
-                              overrides=[(k, v) for k, v in overrides.items() if "." in k])
-
-
-def run_one(path, overrides, workdir):
-    out = Path(tempfile.mkdtemp(dir=workdir))
-    start = time.perf_counter()
-    try:
-        result, message, clean = sb.run(scene_of(path, overrides), out=out), None, True
-    except sb.AnalysisFailed as err:
-        result, message, clean = err.result, str(err), "\n" not in str(err)
-    except (sb.SceneError, sb.SolverError) as err:
-        result, message, clean = None, str(err), "\n" not in str(err)
-    except Exception as err:                  # noqa: BLE001 - a traceback is a verdict
-        result, message, clean = None, f"{type(err).__name__}: {err}", False
-    wall = time.perf_counter() - start
-    tables = {name: read_csv(out / f"{name}.csv") for name in ("history", "profile", "modes")
-              if (out / f"{name}.csv").exists()}
-    return Outcome(result.summary if result is not None else None, message, clean, wall, tables)
-
-
 def run_case(case, workdir):
-    return [run_one(case.scene, overrides, workdir) for overrides in case.variants]
+    """The case's variants as one study (``sb.sweep``, in this process): a ``studies.Run``
+    each, with its history, profile and modes tables."""
+    return [runs[0] for runs in run_variants(case.scene, case.variants, workdir,
+                                             tables=("history", "profile", "modes"))]
+
+
+def clean(run):
+    """Finished, or stopped with a one-line message (the solver stopped or the scene was
+    refused): not a traceback."""
+    return run.row["failure"] != "crashed" and "\n" not in (run.summary or {}).get("error", "")
 
 
 def label(overrides):
@@ -163,8 +115,8 @@ def label(overrides):
 def verdict_of(case, outcomes):
     """(verdict, as the issue requires, what was measured)."""
     main = outcomes[0]
-    if not all(o.clean for o in outcomes):
-        bad = next(o for o in outcomes if not o.clean)
+    if not all(clean(o) for o in outcomes):
+        bad = next(o for o in outcomes if not clean(o))
         return "wrong", False, f"not a clean stop: {bad.message}"
     if case.stop is not None:
         if main.finished:
@@ -193,9 +145,8 @@ def verdict_of(case, outcomes):
 # ---- checks: each returns (holds, measured) -------------------------------------------------
 
 def straight_span(outcomes):
-    profile = outcomes[0].tables["profile"]
-    sag = np.max(np.abs([float(r["ry"]) for r in profile]))
-    force = np.mean([float(r["axial_force"]) for r in profile])
+    sag = np.max(np.abs(outcomes[0].column("profile", "ry")))
+    force = np.mean(outcomes[0].column("profile", "axial_force"))
     return (sag < 1e-8 and abs(force - SPAN_TENSION) < 1e-6 * SPAN_TENSION,
             f"max |ry| = {sag:.2g} m, N = {force:.8g} N (exact 0, {SPAN_TENSION:g})")
 
@@ -203,9 +154,8 @@ def straight_span(outcomes):
 def string_modes(v0):
     """The pinned moving string's omega_n = n pi |c^2 - v0^2| / (c L), no growth."""
     def check(outcomes):
-        rows = outcomes[0].tables["modes"]
-        omega = np.sort(np.abs([float(r["omega"]) for r in rows]))
-        growth = max(abs(float(r["growth"])) for r in rows)
+        omega = np.sort(np.abs(outcomes[0].column("modes", "omega")))
+        growth = np.max(np.abs(outcomes[0].column("modes", "growth")))
         exact = (np.arange(1, len(omega) + 1) * np.pi * abs(SPAN_CRITICAL ** 2 - v0 ** 2)
                  / (SPAN_CRITICAL * SPAN_LENGTH))
         error = np.max(np.abs(omega - exact) / exact)
@@ -307,10 +257,9 @@ def near_reference_omega(outcomes):
     """Against the converged reference of benchmarks/belt_drive.py (0.0001 s, 158 elements):
     within the target, or a warning that the steps are too long."""
     main = outcomes[0]
-    reference = read_csv(REFERENCE)
+    reference = read_columns(REFERENCE)
     t = main.column("history", "t")
-    value = np.interp(t, [float(r["t"]) for r in reference],
-                      [float(r["driven.omega"]) for r in reference])
+    value = np.interp(t, reference["t"], reference["driven.omega"])
     error = float(np.max(np.abs(main.column("history", "driven.omega") - value)))
     warned = any(OVERSIZED in w for w in main.warnings)
     return (error <= OMEGA_TARGET or warned,
@@ -531,10 +480,6 @@ CASES = cases()
 
 # ---- the report -----------------------------------------------------------------------------
 
-def log(message):
-    print(f"[{time.strftime('%H:%M:%S')}] {message}", file=sys.stderr, flush=True)
-
-
 def measure(selected, workdir):
     rows = []
     for case in selected:
@@ -569,13 +514,12 @@ def report(rows):
              "traceback).  \"as required\" says whether the outcome is what issue 9 asks for.",
              "", f"Measured {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())} on commit "
              f"{commit()}, load average {os.getloadavg()[0]:.1f} at the end.", "",
-             "| case | analysis | verdict | as required | how known | measured | wall [s] | "
-             "warnings |", "| --- | --- | --- | --- | --- | --- | ---: | --- |"]
-    for r in rows:
-        lines.append(f"| {cell(r['case'])} | {r['analysis']} | {r['verdict']} | "
-                     f"{'yes' if r['required'] else '**no**'} | {cell(r['known'])} | "
-                     f"{cell(r['measured'])} | {r['wall_s']:.1f} | "
-                     f"{cell('; '.join(short(w) for w in r['warnings'])) or '-'} |")
+             table(["case", "analysis", "verdict", "as required", "how known", "measured",
+                    "wall [s]", "warnings"],
+                   [[cell(r["case"]), r["analysis"], r["verdict"],
+                     "yes" if r["required"] else "**no**", cell(r["known"]), cell(r["measured"]),
+                     f"{r['wall_s']:.1f}", cell("; ".join(short(w) for w in r["warnings"])) or "-"]
+                    for r in rows], align=["---"] * 6 + ["---:", "---"])]
     failing = [r for r in rows if not r["required"]]
     lines += ["", "## Cases not as required", ""]
     lines += [f"**{r['case']}** ({r['analysis']}, {r['verdict']}): {r['measured']}"

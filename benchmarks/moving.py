@@ -13,9 +13,10 @@ transverse deflection w obeys
 string wave speed is c^2 = N / ((1 + eps) rhoA) and b = EI / ((1 + eps)^2 rhoA).
 
 1. Eigenfrequencies: ``solve_static(v0=...)`` for the stationary state, then
-   ``quadratic_eigenvalues`` of (K, C, M) from ``model.evaluate(q, v0=v0, separate=True)``,
-   for 5 ... 160 elements; relative error of modes 1, 3, 6 and the wall time of the two
-   solves (median of repeats; building the model is not timed).
+   ``quadratic_eigenvalues`` of (K, C, M) from ``model.evaluate(q, conditions=
+   model.conditions(v0=v0), separate=True)``, for 5 ... 160 elements; relative error of
+   modes 1, 3, 6 and the wall time of the two solves (median of repeats; building the model
+   is not timed).
 
    * string, EI = 1e-7, v0 = 0.5 c.  Exact string: omega_n = n pi (c^2 - v0^2) / (c L), with
      modes exp(i beta x) sin(k x), k = n pi / L, beta = omega v0 / (c^2 - v0^2).  EI = 1e-7 is
@@ -76,7 +77,6 @@ for _name in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import cProfile  # noqa: E402
 import dataclasses  # noqa: E402
-import gc  # noqa: E402
 import io  # noqa: E402
 
 import json  # noqa: E402
@@ -104,8 +104,9 @@ from skfem_belt.solvers.eigen import quadratic_eigenvalues  # noqa: E402
 from skfem_belt.solvers.newton import NewtonSettings, factorize  # noqa: E402
 from skfem_belt.solvers.schemes import Scheme  # noqa: E402
 from skfem_belt.solvers.statics import solve_static  # noqa: E402
+from skfem_belt.terms.elastic import Elastica  # noqa: E402
 from skfem_belt.transport import Transport  # noqa: E402
-from machine import describe  # noqa: E402
+from studies import elapsed, log, machine, measure, observed_orders, timed  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 L, RHOA, EA, D = 1.0, 1.0, 1e4, 1e-3
@@ -128,75 +129,24 @@ SCHEMES = {"trapezoidal": Scheme.trapezoidal(),
 PROFILE = dict(steps_per_period=100, periods=10, amplitude=1e-3)
 COST_ELEMENTS = (20, 40, 80, 320, 1280)
 
-_T0 = time.perf_counter()
-LOAD_START = os.getloadavg()
-
-
-def log(message):
-    print(f"[{time.perf_counter() - _T0:7.1f} s] {message}", file=sys.stderr, flush=True)
-
-
-# ---- timing ------------------------------------------------------------------------------------
-
-def timed(fn, repeats):
-    """(median wall time [s] of ``repeats`` calls, result of the last call), gc disabled."""
-    times, result = [], None
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            t = time.perf_counter()
-            result = fn()
-            times.append(time.perf_counter() - t)
-    finally:
-        if enabled:
-            gc.enable()
-    return statistics.median(times), result
-
-
 def per_call(fn, repeats=9, min_batch=0.02):
     """Time of one call [s]: the fastest of ``repeats`` batches of calls lasting ``min_batch``.
 
     The minimum, not the median: for these sub-millisecond pieces it is the cost of the code
     itself, while load from elsewhere on the machine only ever adds to it.
     """
-    fn()
-    t = time.perf_counter()
-    fn()
-    number = max(1, int(np.ceil(min_batch / max(time.perf_counter() - t, 1e-9))))
-    times = []
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            t = time.perf_counter()
-            for _ in range(number):
-                fn()
-            times.append((time.perf_counter() - t) / number)
-    finally:
-        if enabled:
-            gc.enable()
-    return min(times)
-
-
-def observed_orders(sizes, errors):
-    """log(e_{i-1} / e_i) / log(s_i / s_{i-1}); None for the first row."""
-    out = [None]
-    for i in range(1, len(errors)):
-        ok = errors[i] > 0 and errors[i - 1] > 0
-        out.append(float(np.log(errors[i - 1] / errors[i]) / np.log(sizes[i] / sizes[i - 1]))
-                   if ok else None)
-    return out
+    return measure(fn, repeats, min_batch=min_batch)["min"]
 
 
 # ---- the span ------------------------------------------------------------------------------------
 
-def span(elements, EI, v0=None):
-    """The pinned-pinned span, stretched by D; ``v0`` gives it a constant transport speed."""
+def span(elements, EI, v0=None, moving=None):
+    """The pinned-pinned span, stretched by D; ``v0`` gives it a constant transport speed,
+    ``moving=True`` the transport terms for a speed given per solve (``v0=`` of the solvers)."""
     mesh = BeltMesh.uniform(L, elements)
     return BeltModel(mesh, Section(EA=EA, EI=EI, rhoA=RHOA), mesh.nodal_values(line([0, 0], [L, 0])),
                      supports=[Support(0, ("rx", "ry")), Support(elements, ("rx", "ry"), (D, 0.0))],
-                     transport=None if v0 is None else Transport.constant(v0))
+                     transport=None if v0 is None else Transport.constant(v0), moving=moving)
 
 
 def bending(EI):
@@ -223,12 +173,12 @@ def beam_frequencies(n, EI):
 
 def eigen_case(elements, EI, v0, repeats, count=max(MODES) + 2):
     """Frequencies |Im lambda| of the lowest modes and the timed solves."""
-    model = span(elements, EI)
+    model = span(elements, EI, moving=True)
     t_static, path = timed(lambda: solve_static(model, 1, v0=v0), repeats)
     q = path.final
 
     def eigen():
-        _, mats = model.evaluate(q, v0=v0, separate=True)
+        _, mats = model.evaluate(q, conditions=model.conditions(v0=v0), separate=True)
         return quadratic_eigenvalues(mats["K"], mats["C"], mats["M"], count)
 
     t_eigen, lam = timed(eigen, repeats)
@@ -286,9 +236,9 @@ PROBE_ELEMENTS = 40                    # the largest mesh of the dense eigen pat
 
 def blas_probe(repeats=7):
     """Times of the eigen solve at PROBE_ELEMENTS (dense QZ path); run in a subprocess."""
-    model = span(PROBE_ELEMENTS, EI_STRING)
+    model = span(PROBE_ELEMENTS, EI_STRING, moving=True)
     q = solve_static(model, 1, v0=SPEED * C).final
-    _, mats = model.evaluate(q, v0=SPEED * C, separate=True)
+    _, mats = model.evaluate(q, conditions=model.conditions(v0=SPEED * C), separate=True)
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
@@ -385,7 +335,8 @@ class Release:
 
     def linear_system(self):
         """First-order matrix of the model linearised at the stationary state (dense)."""
-        _, m = self.model.evaluate(self.q_static, v0=self.v0, separate=True)
+        _, m = self.model.evaluate(self.q_static, conditions=self.model.conditions(v0=self.v0),
+                                     separate=True)
         K, Cg, M = (m[k].toarray() for k in "KCM")
         n = K.shape[0]
         Minv = np.linalg.inv(M)
@@ -575,6 +526,7 @@ def step_costs(elements, steps=100, rounds=5):
         last, iterations = release.run(scheme, steps, t_end)
         q, v, a, t = last.q, last.v, last.a, last.t
         belt = model.expand(q)[:model.n_belt]
+        elastic = model.term_of(Elastica).kernel
         coefficients = scheme.coefficients(t_end / steps)
         R, J = model.evaluate(q, v, a, t, coefficients=coefficients)
         lu = factorize(J)
@@ -586,7 +538,7 @@ def step_costs(elements, steps=100, rounds=5):
             loop=lambda: release.run(scheme, steps, t_end),
             evaluate=lambda: model.evaluate(q, v, a, t, coefficients=coefficients),
             residual=lambda: model.evaluate(q, v, a, t, jacobian=False),
-            kernel=lambda: model.elastic.force_and_tangent(belt),
+            kernel=lambda: elastic.force_and_tangent(belt),
             factorize=lambda: factorize(J),
             solve=lambda: lu.solve(-R),
             banded_factor=lambda: gbtrf(banded(J, half), half, half),
@@ -607,10 +559,6 @@ def step_costs(elements, steps=100, rounds=5):
 
 
 # ---- report ------------------------------------------------------------------------------------
-
-def machine():
-    return describe(("skfem_belt",))
-
 
 def fmt_order(p):
     return "" if p is None else f"{p:.1f}"
@@ -724,8 +672,9 @@ reference length N/|r'|, material curvature w''/|r'|), so c^2 = N / ((1+eps) rho
 
 ## 1. Eigenfrequencies against elements and wall time
 
-`solve_static(model, 1, v0=v0)` (the stationary state), then `model.evaluate(q, v0=v0, separate=True)`
-and `quadratic_eigenvalues(K, C, M, {max(MODES) + 2})`; relative error of |Im lambda| of modes
+`solve_static(model, 1, v0=v0)` (the stationary state), then
+`model.evaluate(q, conditions=model.conditions(v0=v0), separate=True)` and
+`quadratic_eigenvalues(K, C, M, {max(MODES) + 2})`; relative error of |Im lambda| of modes
 {', '.join(map(str, MODES))}.  Wall times: medians of {args.repeats} repeats of each solve (building the model
 is not timed); "total" is their sum.
 
@@ -1032,6 +981,7 @@ def main(argv=None):
     if args.quick:
         args.repeats = 1
     args.out.mkdir(parents=True, exist_ok=True)
+    info = machine()
 
     elements = ELEMENTS[:4] if args.quick else ELEMENTS
     steps = STEPS_PER_PERIOD[:4] if args.quick else STEPS_PER_PERIOD
@@ -1051,10 +1001,8 @@ def main(argv=None):
     png = args.out / "moving.png"
     write_plot(eigen, dynamic, png)
     md = args.out / "moving.md"
-    info = machine()
     info["load_end"] = os.getloadavg()
-    info["load_start"] = LOAD_START
-    write_report(md, png, eigen, dynamic, prof, costs, info, args, time.perf_counter() - _T0)
+    write_report(md, png, eigen, dynamic, prof, costs, info, args, elapsed())
     log(f"wrote {md} and {png}")
 
 

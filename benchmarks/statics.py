@@ -34,16 +34,10 @@ Run:  python benchmarks/statics.py [--out DIR] [--quick]
 Writes DIR/statics.md and DIR/statics.png (DIR defaults to benchmarks/reports).
 """
 import argparse
-import gc
 import os
-import platform
-import statistics
-import sys
-import time
 from pathlib import Path
 
 import numpy as np
-import scipy
 import scipy.sparse.linalg as spla
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
@@ -54,7 +48,6 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-import skfem  # noqa: E402
 from skfem_belt import forms  # noqa: E402
 from skfem_belt.elastica import elastica_density  # noqa: E402
 from skfem_belt.kernels import ElasticKernel, ElementTables  # noqa: E402
@@ -64,7 +57,8 @@ from skfem_belt.model import BeltModel, Support  # noqa: E402
 from skfem_belt.path import circle, line  # noqa: E402
 from skfem_belt.section import Section  # noqa: E402
 from skfem_belt.solvers.statics import solve_static  # noqa: E402
-from machine import commit, cpu_name  # noqa: E402
+from studies import (elapsed, log, machine, measure, measure_group,  # noqa: E402
+                     observed_orders, table)
 
 HERE = Path(__file__).resolve().parent
 EI, L, EA, RHOA = 1.0, 1.0, 1e7, 1.0
@@ -77,53 +71,6 @@ MASS_SHIFT = 1.0                  # c in K + c M for the loop's factorisation [1
 TARGET_MS, GOAL_MS = 1.0, 0.5
 SLENDER_RATIOS = (1e3, 1e5, 1e7)  # EA L^2 / EI for the locking check of the tip-load case
 SLENDER_ELEMENTS = (8, 16, 32, 64)
-
-_T0 = time.perf_counter()
-
-
-def log(message):
-    print(f"[{time.perf_counter() - _T0:7.1f} s] {message}", file=sys.stderr, flush=True)
-
-
-# ---- timing ------------------------------------------------------------------------------------
-
-def measure_group(fns, repeats, min_batch=0.02, max_number=10000):
-    """Median time of one call [s] of each function in ``fns`` (a dict), gc disabled.
-
-    Each function runs in batches of calls long enough to last ``min_batch`` seconds (one call
-    per batch for slow functions); the functions take turns, one batch each per round, for
-    ``repeats`` rounds, so that a burst of load from elsewhere on the machine hits all of them
-    alike.  Returns {name: dict(median, min, max, number, repeats)}.
-    """
-    numbers = {}
-    for name, fn in fns.items():
-        fn()                                                  # warm-up (caches, allocations)
-        t = time.perf_counter()
-        fn()
-        once = time.perf_counter() - t
-        numbers[name] = int(min(max_number, max(1, np.ceil(min_batch / max(once, 1e-9)))))
-    times = {name: [] for name in fns}
-    enabled = gc.isenabled()
-    gc.disable()
-    try:
-        for _ in range(repeats):
-            for name, fn in fns.items():
-                number = numbers[name]
-                t = time.perf_counter()
-                for _ in range(number):
-                    fn()
-                times[name].append((time.perf_counter() - t) / number)
-    finally:
-        if enabled:
-            gc.enable()
-    return {name: dict(median=statistics.median(v), min=min(v), max=max(v),
-                       number=numbers[name], repeats=repeats) for name, v in times.items()}
-
-
-def measure(fn, repeats, **kwargs):
-    """``measure_group`` for one function."""
-    return measure_group({"f": fn}, repeats, **kwargs)["f"]
-
 
 # ---- exact solutions -----------------------------------------------------------------------------
 
@@ -187,14 +134,6 @@ def cantilever(n, load):
     model = BeltModel(mesh, SECTION, mesh.nodal_values(line([0.0, 0.0], [L, 0.0])),
                       supports=[Support(0, ("rx", "ry", "drx", "dry"))], loads=[load(n)])
     return mesh, model
-
-
-def observed_orders(elements, errors):
-    """log(e_{i-1} / e_i) / log(n_i / n_{i-1}); None for the first row."""
-    out = [None]
-    for i in range(1, len(errors)):
-        out.append(float(np.log(errors[i - 1] / errors[i]) / np.log(elements[i] / elements[i - 1])))
-    return out
 
 
 def convergence(case, elements):
@@ -365,30 +304,19 @@ def slope(n, t):
 
 # ---- 3. the report ---------------------------------------------------------------------------------
 
-def machine():
-    info = {"date": time.strftime("%Y-%m-%d %H:%M %Z")}
-    try:
-        info["usable cpus"] = len(os.sched_getaffinity(0))        # what nproc prints
-    except AttributeError:
-        info["usable cpus"] = os.cpu_count()
-    info["os.cpu_count()"] = os.cpu_count()
-    info["cpu"] = cpu_name()
-    info["platform"] = platform.platform()
-    info["python"] = platform.python_version()
-    info["numpy"], info["scipy"] = np.__version__, scipy.__version__
-    info["scikit-fem"], info["matplotlib"] = skfem.__version__, matplotlib.__version__
-    threads = {k: os.environ[k] for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS",
-                                          "MKL_NUM_THREADS") if k in os.environ}
-    info["load average at start (1, 5, 15 min)"] = ", ".join(f"{v:.2f}" for v in os.getloadavg())
-    info["thread env"] = ", ".join(f"{k}={v}" for k, v in threads.items()) or "unset"
-    info["commit"] = commit()
-    return info
+def machine_rows(info):
+    """The "How measured" table's rows of ``studies.machine()``."""
+    return [["date", info["date"]], ["usable cpus", info["usable_cpus"]],
+            ["os.cpu_count()", info["cores"]], ["cpu", info["cpu"]],
+            ["platform", info["platform"]], ["python", info["python"]],
+            ["numpy", info["numpy"]], ["scipy", info["scipy"]], ["scikit-fem", info["skfem"]],
+            ["matplotlib", info["matplotlib"]],
+            ["load average at start (1, 5, 15 min)", loads(info["load_start"])],
+            ["thread env", info["threads"]], ["commit", info["commit"]]]
 
 
-def table(headers, rows):
-    lines = ["| " + " | ".join(headers) + " |", "|" + "|".join("---:" for _ in headers) + "|"]
-    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines)
+def loads(values):
+    return ", ".join(f"{v:.2f}" for v in values)
 
 
 def ms(seconds):
@@ -466,7 +394,7 @@ def write_report(out, info, moment, load, load_extra, slender, asm, repeats):
     L_ = []
     L_.append("# Statics benchmark\n")
     L_.append(f"Generated by `benchmarks/statics.py` on {info['date']} ({info['cpu']}, "
-              f"{info['usable cpus']} usable cores). Numbers are this machine's; rerun to refresh.\n")
+              f"{info['usable_cpus']} usable cores). Numbers are this machine's; rerun to refresh.\n")
 
     L_.append("## Summary\n")
     L_.append(f"* Target *one fast-path force + tangent + sparse factorisation at {a40['elements']} "
@@ -598,10 +526,9 @@ def write_report(out, info, moment, load, load_extra, slender, asm, repeats):
     L_.append("")
     L_.append(commentary(asm))
 
-    info = dict(info)
-    info["load average at end (1, 5, 15 min)"] = ", ".join(f"{v:.2f}" for v in os.getloadavg())
     L_.append("## 3. How measured\n")
-    L_.append(table(["item", "value"], [[k, v] for k, v in info.items()]))
+    L_.append(table(["item", "value"], machine_rows(info) + [
+        ["load average at end (1, 5, 15 min)", loads(os.getloadavg())]]))
     L_.append("\n* Every time is the **median** over repeated batches; a batch runs the call enough "
               "times to last at least 20 ms (once for slow calls) and gives the mean per call; "
               "one warm-up call precedes the batches; Python's garbage collector is off while "
@@ -614,7 +541,7 @@ def write_report(out, info, moment, load, load_extra, slender, asm, repeats):
               "10-30 % in the sub-millisecond numbers, and by up to 2x while something else runs "
               "(a load average near or above 1 in the table above means a competing process). "
               "Compare ratios and trends, not digits.")
-    L_.append(f"* Total run time of the script: {time.perf_counter() - _T0:.0f} s.\n")
+    L_.append(f"* Total run time of the script: {elapsed():.0f} s.\n")
     (out / "statics.md").write_text("\n".join(L_) + "\n")
 
 
@@ -705,7 +632,7 @@ def main(argv=None):
         repeats = dict(solve=7, fast=21, skfem=9, fast_big=11, skfem_big=3)
 
     info = machine()
-    log(f"statics benchmark -> {args.out} ({info['cpu']}, {info['usable cpus']} cores)")
+    log(f"statics benchmark -> {args.out} ({info['cpu']}, {info['usable_cpus']} cores)")
     log("1. convergence: tip moment")
     moment, _ = convergence("moment", elements)
     log("1. convergence: tip load (reference by shooting and elliptic integrals)")

@@ -112,3 +112,70 @@ def test_sweep_on_a_local_dask_cluster(tmp_path):
     finally:
         cluster.stdin.close()
         cluster.wait(timeout=60)
+
+
+TIP = (0.839358279, -0.493457480)    # the inextensible elastica's tip (the example's header)
+
+
+def tip(folder):
+    with open(folder / "nodes.csv") as f:
+        last = list(csv.DictReader(f))[-1]
+    return float(last["rx"]), float(last["ry"])
+
+
+def test_variants_in_this_process_match_local_processes(tmp_path):
+    """A list of variants (no product; ``mesh`` replaces the whole table) in this process
+    (workers=0): each case has its own changes, and the numbers equal those of local
+    processes."""
+    variants = [{"mesh": {"elements": 32}}, {"load[0].force": [0.0, 0.0]}]
+    here = sb.sweep(STATIC, variants, tmp_path / "here", workers=0, overrides=SMALL[1::2])
+    there = sb.sweep(STATIC, variants, tmp_path / "there", workers=2, overrides=SMALL[1::2])
+    rows = here.to_dict("records") if hasattr(here, "to_dict") else here
+    others = there.to_dict("records") if hasattr(there, "to_dict") else there
+    assert [r["status"] for r in rows] == ["ok", "ok"]
+    assert [r["failure"] for r in rows] == ["", ""]
+    assert [r["newton_iterations"] for r in rows] == [r["newton_iterations"] for r in others]
+    assert all(r["cpu_time_s"] > 0 for r in rows)
+    fine, unloaded = (tmp_path / "here" / r["case"] for r in rows)
+    assert len(read_table(fine / "nodes.csv")) == 33          # the variant's own mesh
+    assert len(read_table(unloaded / "nodes.csv")) == 9       # the overrides' 8 elements
+    assert tip(fine) == pytest.approx(TIP, abs=1e-5)
+    assert tip(unloaded) == pytest.approx((1.0, 0.0), abs=1e-12)
+    assert tip(fine) == pytest.approx(tip(tmp_path / "there" / others[0]["case"]), abs=1e-12)
+
+
+def test_failures_are_told_apart(tmp_path, monkeypatch):
+    """``failure``: "refused" by the schema, "stopped" by the solver (a load beyond the
+    capstan limit of the paper drive: no steady state), "crashed" (a bug)."""
+    stopped = sb.sweep(DRIVE, [{"analysis": {"kind": "stationary"}, "contact.mu": 0.3,
+                                "pulley.driven.load_torque": 10.0}, {"belt.E": -1.0}],
+                       tmp_path / "study", workers=0)
+    rows = stopped.to_dict("records") if hasattr(stopped, "to_dict") else stopped
+    assert [r["failure"] for r in rows] == ["stopped", "refused"]
+    assert "exceeds what friction transmits" in rows[0]["status"]
+
+    def bug(scene, out):
+        raise ZeroDivisionError("a bug")
+
+    monkeypatch.setattr("skfem_belt.study.run", bug)
+    crashed = sb.sweep(STATIC, {"belt.EI": [1.0]}, tmp_path / "bug", workers=0)
+    row = (crashed.to_dict("records") if hasattr(crashed, "to_dict") else crashed)[0]
+    assert row["failure"] == "crashed" and row["status"] == "ZeroDivisionError: a bug"
+
+
+def test_ctrl_c_in_this_process_stops_the_study(tmp_path, monkeypatch):
+    """In this process the run takes the Ctrl-C (it stops after its step and says
+    "interrupted"): the study stops too, with the interrupted case in the table."""
+    from skfem_belt.analyses import Result, RunInterrupted
+
+    def interrupted(scene, out):
+        summary = {"kind": "static", "converged": False, "interrupted": True}
+        raise RunInterrupted("interrupted", Result("static", False, summary, None, None,
+                                                   out=Path(out)))
+
+    monkeypatch.setattr("skfem_belt.study.run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        sb.sweep(STATIC, {"belt.EI": [1.0, 2.0, 3.0]}, tmp_path / "study", workers=0)
+    rows = read_table(tmp_path / "study" / "sweep.csv")
+    assert [(r["belt.EI"], r["status"], r["failure"]) for r in rows] == [
+        ("1.0", "interrupted", "stopped")]
