@@ -83,3 +83,34 @@ def test_a_mesh_too_coarse_for_the_contact_is_warned_about():
         assert bool(messages) == warned, elements
         if warned:
             assert "pulley roll touches the belt at only" in messages[0]
+
+
+SPAN = Path(__file__).resolve().parent.parent / "benchmarks" / "hard" / "moving_span.toml"
+STRAIGHT_CRITICAL = np.sqrt(10.0 / ((1.0 + 1e-3) * 1.0))     # the span's N = 10 N, rhoA = 1
+
+
+@pytest.mark.parametrize("fraction", [0.95, 0.97])
+def test_every_analysis_of_a_moving_span_gives_the_same_near_critical_warning(tmp_path,
+                                                                              fraction):
+    """The moving span under a little weight (g = 0.01 m/s^2) at a fraction of the straight
+    string's critical speed: its sag stretches it (N = 10.04 N at 0.95, 10.1 N at 0.97), so
+    its own critical speed is higher, 0.95 of the straight string's is 0.948 of it and
+    0.97 is 0.966.  The stationary, modes and dynamic analyses (the last started in the
+    stationary state) judge that state alike: no warning at 0.948, the same one at 0.966."""
+    v0 = fraction * STRAIGHT_CRITICAL
+    analyses = {"stationary": {}, "modes": {"modes": 2, "v0_values": [v0]},
+                "dynamic": {"initial": "stationary", "t_end": 0.05, "dt": 0.005}}
+    said = {}
+    for kind, settings in analyses.items():
+        data = sb.load_scene(SPAN).data
+        data["transport"]["v0"] = v0
+        data["gravity"] = {"g": [0.0, -0.01]}
+        data["analysis"] = {"kind": kind, "tolerance": 1e-12, **settings}
+        result = sb.run(sb.Scene.from_dict(data, source=SPAN), out=tmp_path / kind)
+        said[kind] = [w for w in result.summary["warnings"] if "critical speed" in w]
+    if fraction == 0.95:
+        assert said == {kind: [] for kind in analyses}
+    else:
+        assert said["stationary"] and said["modes"] == said["stationary"]
+        assert said["dynamic"] == said["stationary"]
+        assert "is 0.966 of the critical speed" in said["dynamic"][0]

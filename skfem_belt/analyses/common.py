@@ -15,6 +15,7 @@ import numpy as np
 from ..mesh import DOF_NAMES
 from ..output import atomic, scene_parts, write_csv, write_json, write_parts
 from ..solvers.newton import NewtonSettings
+from ..terms import Accumulator
 
 PROFILE_COLUMNS = ("x", "rx", "ry", "axial_force", "bending_moment", "curvature")
 
@@ -213,7 +214,47 @@ def load_state(path, model):
     if q.shape != (model.n_full,) or v.shape != (model.n_full,):
         raise SceneError(f"analysis.initial_state = \"{path}\": the state has {q.size} DOFs, "
                          f"the model {model.n_full}")
-    return q[model.free], v[model.free]
+    q, v = q[model.free], v[model.free]
+    bad = np.flatnonzero(~(np.isfinite(q) & np.isfinite(v)))
+    if bad.size:
+        raise SceneError(f"analysis.initial_state = \"{path}\": NaN or Inf at "
+                         f"{', '.join(model.dof_names(bad[:6]))}"
+                         f"{f' and {bad.size - 6} more' if bad.size > 6 else ''}")
+    return q, v
+
+
+def non_finite_message(model, what, dofs, when, state=None, conditions=None):
+    """One line for NaN or Inf met by a solver: ``what`` is not finite ``when`` (e.g. "at
+    t = 0.1 s (step 40)") at the unknowns ``dofs`` (free-DOF indices), named by the model,
+    and, given the ``state`` (q, v, a, t) evaluated, the terms whose own contributions there
+    are not finite."""
+    names = model.dof_names(dofs[:6])
+    more = f" and {len(dofs) - 6} more" if len(dofs) > 6 else ""
+    line = f"the {what} is not finite {when}, at {', '.join(names)}{more}"
+    if state is not None and what in ("residual", "tangent"):
+        terms = non_finite_terms(model, *state, conditions)
+        if terms:
+            line += f"; not finite in the term{'s' if len(terms) > 1 else ''} " + \
+                ", ".join(f'"{name}"' for name in terms)
+    return line
+
+
+def non_finite_terms(model, q, v, a, t, conditions=None):
+    """Names of the model's terms whose residual or matrices at (q, v, a, t) are not finite,
+    each evaluated on its own."""
+    state = model.state(q, v, a, t, conditions)
+    out = []
+    for term in model.terms:
+        if not term.applies(state):
+            continue
+        acc = Accumulator(model.n_full, model.pattern.nnz, True, separate=True)
+        state.active = None
+        with np.errstate(all="ignore"):
+            term.add(model, state, acc)
+        if not (np.all(np.isfinite(acc.residual))
+                and all(np.all(np.isfinite(data)) for data in acc.data.values())):
+            out.append(term.name)
+    return out
 
 
 def warn(messages):

@@ -1,5 +1,5 @@
 """Dynamic analysis: Newton-Newmark (generalised-alpha family) time stepping with output."""
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -10,18 +10,19 @@ from ..build import node_of
 from ..contact import RollContact
 from ..pulleys import Pulleys
 from ..drift import ContactDriftWatch, DriftControl
+from ..landings import LandingWatch
 from ..output import CsvAppender, PvdSeries, scene_parts, write_parts
 from ..plots import plot_profile, plot_pulleys, scene_pulleys
 from ..render import render_run_picture
 from ..schema import Problems, SceneError
-from ..solvers.dynamics import Stats, StepControl, TimeErrorControl, integrate
+from ..solvers.dynamics import NonFiniteState, Stats, StepControl, TimeErrorControl, integrate
 from ..solvers.history import HistoryObserver
 from ..solvers.newton import SolverError
 from ..solvers.oversized_steps import POSITION, RATE, OversizedSteps
 from ..solvers.schemes import Scheme
 from ..solvers.statics import solve_static
 from .common import (Clock, OutputFolderError, Result, finish, load_state, newton_settings,
-                     save_state, stop_on_interrupt, warn, write_state)
+                     non_finite_message, save_state, stop_on_interrupt, warn, write_state)
 from .static import StaticProblem
 from .stationary import StationaryProblem, stationary_state, target_speed
 
@@ -192,13 +193,16 @@ class Recorder:
 
     def restart(self, step):
         """What state.npz needs besides q, v and t for a run to resume at ``step``: the
-        scheme's acceleration, the step size and the counts so far."""
+        scheme's acceleration, the step size, the step-size controller's state and the counts
+        so far."""
         if step.a is None:
             return {}
         out = {"a": self.model.expand_rate(step.a), "h": step.h, "index": self.steps,
                "iterations": self.iterations}
         if step.active is not None:
             out["active"] = step.active
+        if step.control is not None:     # the step-size controller's: the next step, a streak
+            out.update({f"control_{key}": value for key, value in step.control.items()})
         for part in self.restart_parts:
             out.update(part())
         return out
@@ -243,7 +247,7 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
             adapt_warnings = [summary["adapt"]["warning"]] if "warning" in summary["adapt"] else []
     recorder = Recorder(out, scene, model)
     failure, last, interrupted = None, None, False
-    watch = None                        # oversized steps, without a time tolerance
+    watch = landings = None             # oversized steps and landings, without a time tolerance
     stats = Stats()                     # counted into as the loop goes: kept if it stops
     ticker = getattr(progress, "time_step", None)   # a progress bar that wants every step
 
@@ -258,6 +262,8 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
         recorder(step)
         if watch is not None:
             watch(step)
+        if landings is not None:
+            landings(step)
         if contact_watch is not None:
             contact_watch(step)
         if ticker is not None:
@@ -274,7 +280,6 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
                         drift.restore(saved)
                 recorder.resume(last)
                 summary["resumed_at_t"] = last.t
-                control = replace(control, dt=min(max(last.h, control.dt_min), control.dt_max))
             else:
                 q0, v0, note = initial_state(scene, model, progress)
                 summary.update(note)
@@ -286,14 +291,24 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
                     contact_watch = ContactDriftWatch(model, contact, model.expand(q0),
                                                       model.expand_rate(v0))
                 if not isinstance(control, TimeErrorControl):
-                    watch = OversizedSteps(watched_groups(model), q0, v0)
+                    groups = watched_groups(model)
+                    watch = OversizedSteps(groups, q0, v0)
+                    if contact is not None:
+                        names = [p.name for p in model.term_of(Pulleys).pulleys]
+                        landings = LandingWatch(model, contact, names, groups[DISPLACEMENT][1],
+                                                q0, v0)
             if last.t < analysis["t_end"]:
                 last = integrate(model, last.q, last.v, last.t, analysis["t_end"], scheme,
                                  control, settings, observer=observe, a0=last.a,
                                  stops=model.breakpoints(), progress=progress, stats=stats,
-                                 active0=last.active)
+                                 active0=last.active, control_state=last.control)
     except _Stopped as stopped:
         last, interrupted = stopped.step, True
+    except NonFiniteState as err:
+        failure = non_finite_message(model, err.what, err.dofs,
+                                     f"at t = {err.t:.6g} s (step {recorder.offset + err.step})",
+                                     err.state)
+        last = err.last if err.last is not None else last
     except SolverError as err:
         failure = str(err)
         last = err.last if err.last is not None else last
@@ -310,6 +325,8 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
                     "time_error_max": recorder.time_error_max,
                     "warnings": warn(adapt_warnings + start_warnings
                                      + (watch.warnings() if watch is not None else [])
+                                     + (landings.warnings(watch.ranges()[DISPLACEMENT])
+                                        if landings is not None else [])
                                      + (contact_watch.warnings() if contact_watch else [])
                                      + diagnostics.at_state(model, q_full, v_full, last.t,
                                                             model.speed(last.t)[0]))})
@@ -334,6 +351,9 @@ def drift_control(scene, model):
     return DriftControl(model, transport["drift_time"])
 
 
+DISPLACEMENT = "the belt's displacement"       # the positions' group of ``OversizedSteps``
+
+
 def watched_groups(model):
     """What ``OversizedSteps`` watches: each free pulley's angular velocity and the belt's
     positions (free indices)."""
@@ -343,7 +363,7 @@ def watched_groups(model):
         for k, dof in zip(drive.free, drive.dofs()):
             groups[f"{drive.pulleys[k].name}.omega"] = (RATE, model.pattern.reduced[dof])
     positions = model.pattern.reduced[model.mesh.nodal_dofs[:2].ravel()]
-    groups["the belt's displacement"] = (POSITION, positions[positions >= 0])
+    groups[DISPLACEMENT] = (POSITION, positions[positions >= 0])
     return groups
 
 
@@ -363,7 +383,7 @@ class _Start:
 
     def __init__(self, q, v):
         self.t, self.q, self.v, self.h, self.iterations, self.index = 0.0, q, v, 0.0, 0, 0
-        self.a = self.active = None
+        self.a = self.active = self.control = None
         self.time_error = 0.0
 
 
@@ -387,6 +407,7 @@ class Restart:
     index: int
     iterations: int = 0
     active: np.ndarray = None           # the branches of its contact law
+    control: dict = None                # the step-size controller's state (``Step.control``)
     time_error: float = 0.0
 
 
@@ -396,9 +417,11 @@ def _load_restart(path, model):
         if "a" not in data:
             raise OutputFolderError(f"{path}: not the state of a stopped dynamic run "
                                     "(nothing to resume)")
+        control = {key[len("control_"):]: data[key].item() for key in data.files
+                   if key.startswith("control_")}
         return Restart(float(data["t"]), q, v, data["a"][model.free], float(data["h"]),
                        int(data["index"]), int(data["iterations"]),
-                       data["active"] if "active" in data else None)
+                       data["active"] if "active" in data else None, control or None)
 
 
 def _read_history(path, until):
@@ -417,7 +440,7 @@ def _read_history(path, until):
         if len(values) != len(columns):          # a row cut short when the run was killed
             break
         row = tuple(float(v) for v in values)
-        if row[at] > until:
+        if row[at] > until * (1.0 + 1e-10):      # the csv rounds t to 12 digits
             break
         rows.append(row)
     return columns, rows

@@ -9,6 +9,12 @@ protocol ``StepSizeController``; ``StepControl`` by default) how long the next o
 whether a step stands, the ``observer`` what is recorded (``history.HistoryObserver`` keeps
 rows in memory).  Kept apart as in diffrax (solver, step-size controller, saved output);
 ``integrate`` returns a ``Solution``: the last step and the ``Stats`` of the run.
+
+NaN or Inf stops a run at once (``NonFiniteState``), where a failed Newton solve only
+shortens the step: a Newton iterate that leaves the region where the model is finite is a
+step too long, but a non-finite state, or a residual or tangent that is not finite at the
+start of a step (the state extrapolated to its end, ``Scheme.predict``), is met again by every
+shorter step.
 """
 import time
 from dataclasses import dataclass, field, fields
@@ -23,6 +29,37 @@ UNSETTLED = "unsettled"           # or the branches of a piecewise-smooth law di
 TIME_ERROR = "time_error"         # or the step's time error estimate is above the tolerance
 
 
+class NonFiniteState(SolverError):
+    """NaN or Inf in a state, or in the residual or tangent there: the run cannot go on.
+
+    ``what`` is "position", "velocity", "acceleration", "residual" or "tangent" (rows);
+    ``dofs`` the indices of the problem's unknowns where it appeared; ``t`` the time and
+    ``step`` the index of the step that met it (0: the start); ``state`` the (q, v, a, t)
+    evaluated, for a caller that finds which part of the problem is not finite; ``last`` as
+    in ``SolverError``."""
+
+    def __init__(self, what, dofs, t, state, step, last=None):
+        shown = ", ".join(str(i) for i in dofs[:8]) + (", ..." if len(dofs) > 8 else "")
+        super().__init__(f"the {what} is not finite at t = {t:.6g} s (step {step}), at "
+                         f"unknown{'s' if len(dofs) > 1 else ''} {shown}", last=last)
+        self.what, self.dofs, self.t, self.step, self.state = what, dofs, t, step, state
+
+
+def non_finite(problem, q, v, a, t, coefficients=(1.0, 1.0, 1.0)):
+    """(what, indices) of the first of q, v, a, the residual and the tangent's rows at that
+    state that holds a NaN or Inf (see ``NonFiniteState``), or None if all are finite."""
+    for what, x in (("position", q), ("velocity", v), ("acceleration", a)):
+        bad = np.flatnonzero(~np.isfinite(x))
+        if bad.size:
+            return what, bad
+    R, J = problem.evaluate(q, v, a, t, coefficients=coefficients, jacobian=True)
+    bad = np.flatnonzero(~np.isfinite(R))
+    if bad.size:
+        return "residual", bad
+    rows = np.repeat(np.arange(J.shape[0]), np.diff(J.indptr))[~np.isfinite(J.data)]
+    return ("tangent", np.unique(rows)) if rows.size else None
+
+
 @dataclass
 class Step:
     """One accepted step: the state at its end, its length ``h``, what its solve did, the
@@ -30,7 +67,8 @@ class Step:
     of its local time-discretisation error: ``error`` in q's own units (``Scheme.local_error``)
     and ``time_error``, its max |error_i| / scale_i (the scale of Newton's updates); ``active``
     the branches its piecewise-smooth law was solved on (None for a smooth problem), with
-    which the next step starts."""
+    which the next step starts; ``control`` the step-size controller's state after it
+    (``StepSizeController.state``), from which a run that stopped here continues."""
 
     t: float
     q: np.ndarray
@@ -43,6 +81,7 @@ class Step:
     error: np.ndarray = None
     time_error: float = 0.0
     active: np.ndarray = None
+    control: dict = None
 
     @property
     def iterations(self):
@@ -50,7 +89,10 @@ class Step:
 
 
 class StepSizeController(Protocol):
-    """How long the steps are.  A controller may keep state: ``first_step`` starts a run.
+    """How long the steps are.  A controller may keep state: ``first_step()`` starts a run.
+    One that can be resumed also has ``state(h)``, what it needs to go on after an accepted
+    step (h: the step it proposed next), and ``first_step(state)`` continues from that, so
+    that a resumed run takes the steps the uninterrupted one would have taken.
 
     The loop asks ``reason_to_reject`` about every step whose Newton solve converged (a time
     error controller refuses a step whose error estimate is too large); a rejected attempt,
@@ -97,9 +139,17 @@ class StepControl:
         if not (0.0 < self.shrink < 1.0 and self.grow >= 1.0):
             raise ValueError("step control needs 0 < shrink < 1 and grow >= 1")
 
-    def first_step(self):
-        self._streak = 0
-        return self.dt
+    def first_step(self, state=None):
+        if state is None:
+            self._streak = 0
+            return self.dt
+        self._streak = int(state["streak"])
+        return min(max(float(state["h"]), self.dt_min), self.dt_max)
+
+    def state(self, h):
+        """The step proposed next and the streak of steps that succeeded (numbers only, for
+        state.npz)."""
+        return {"h": h, "streak": self._streak}
 
     def reason_to_reject(self, step):
         return ""
@@ -191,18 +241,24 @@ class Solution(Step):
         return cls(**{f.name: getattr(step, f.name) for f in fields(Step)}, stats=stats)
 
 
-def initial_acceleration(problem, q, v, t, work=None):
-    """a_0 from the equations of motion at t_0 (they are linear in the acceleration); the
-    costs are booked into ``work`` if given."""
+def initial_acceleration(problem, q, v, t, work=None, step=0):
+    """a from the equations of motion just after t, where the motion starts or restarts
+    (rates of prescribed functions are those just after it; the equations are linear in the
+    acceleration); the costs are booked into ``work`` if given.  Raises ``NonFiniteState`` (of
+    ``step``) if q, v, the residual or the mass matrix there is not finite."""
     work = Work() if work is None else work
-    R, M = work.evaluate(problem.evaluate, q, v, np.zeros_like(q), t,
-                         coefficients=(0.0, 0.0, 1.0))
+    zero, after = np.zeros_like(q), float(np.nextafter(t, np.inf))
+    R, M = work.evaluate(problem.evaluate, q, v, zero, after, coefficients=(0.0, 0.0, 1.0))
+    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(M.data))
+            and np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        what, dofs = non_finite(problem, q, v, zero, after, (0.0, 0.0, 1.0))
+        raise NonFiniteState(what, dofs, t, (q, v, zero, after), step)
     return work.solve(work.factorize(M), -R)
 
 
 def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettings(),
               observer=None, a0=None, stops=(), save_at=(), progress=None, progress_every=2.0,
-              stats=None, active0=None):
+              stats=None, active0=None, control_state=None):
     """Integrate from t0 to t_end; calls ``observer(step)`` after each accepted ``Step``.
 
     ``control`` is a ``StepSizeController`` (``StepControl``).  ``stops`` are kinks of
@@ -211,18 +267,21 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
     Returns a ``Solution``.  Raises a ``SolverError`` whose ``last`` is the ``Solution`` up to
     the last accepted step if the step size would have to fall below ``control.dt_min``.
     ``stats``: a new ``Stats`` to count into, for a caller that wants the counts even when an
-    observer raises (the run stopped from outside).  ``a0`` and ``active0`` continue a run:
-    the scheme's acceleration and the branches of its last step (``Step.a``, ``Step.active``).
+    observer raises (the run stopped from outside).  ``a0``, ``active0`` and ``control_state``
+    continue a run: the scheme's acceleration, the branches of its last step and the step-size
+    controller's state after it (``Step.a``, ``Step.active``, ``Step.control``).  Raises a
+    ``NonFiniteState`` (a ``SolverError``, with ``last``) at the first NaN or Inf.
     """
     if not t_end > t0:
         raise ValueError(f"t_end must be after the start time {t0}, got {t_end}")
     start = time.perf_counter()
     stats = Stats() if stats is None else stats
     q, v = np.array(q0, dtype=float), np.array(v0, dtype=float)
-    # the motion starts at t0: rates of prescribed functions are those just after it
-    a = (initial_acceleration(problem, q, v, float(np.nextafter(t0, np.inf)), stats.work)
-         if a0 is None else np.array(a0, dtype=float))
-    t, h, index = t0, control.first_step(), 0
+    a = (initial_acceleration(problem, q, v, t0, stats.work) if a0 is None
+         else np.array(a0, dtype=float))
+    t, index = t0, 0
+    h = control.first_step() if control_state is None else control.first_step(control_state)
+    resumable = hasattr(control, "state")
     factors = None                      # (step size, LU) kept for settings.reuse
     active = active0                    # branches of the last step (piecewise-smooth problems)
     kinks = set(s for s in stops if t0 < s < t_end)
@@ -240,6 +299,10 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
         factors = (step, result.lu) if result.converged and result.lu is not None else None
         landed = step == next_stop - t
         if not result.converged:
+            found = _not_finite_at_start(problem, scheme, q, v, a, t, step)
+            if found is not None:
+                stats.wall_time = time.perf_counter() - start
+                raise NonFiniteState(*found, index + 1, last=Solution.of(last, stats))
             reason = NEWTON_FAILED
         elif not result.settled:
             # the branches of a piecewise-smooth law did not settle, so the state would break
@@ -266,12 +329,17 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
             # a prescribed function has a kink here: restart the scheme's acceleration from
             # the equations of motion just after it (the next piece's rates), or the old
             # piece's rate would cost an O(dt) error
-            candidate.a = initial_acceleration(problem, candidate.q, candidate.v,
-                                               float(np.nextafter(candidate.t, np.inf)),
-                                               stats.work)
+            try:
+                candidate.a = initial_acceleration(problem, candidate.q, candidate.v,
+                                                   candidate.t, stats.work, candidate.index)
+            except NonFiniteState as err:
+                err.last = Solution.of(last, stats)
+                raise
         last, index = candidate, candidate.index
         t, q, v, a = last.t, last.q, last.v, last.a
         stats.steps += 1
+        h = control.accept(h, last)
+        last.control = control.state(h) if resumable else None
         observed = time.perf_counter()
         try:
             if observer is not None:
@@ -280,13 +348,22 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
             now = time.perf_counter()
             stats.observer_time += now - observed
             stats.wall_time = now - start
-        h = control.accept(h, last)
         if progress is not None and time.perf_counter() - reported > progress_every:
             reported = time.perf_counter()
             progress(f"t = {t:.6g} s of {t_end:g} s, step {index}, dt = {step:.3g} s, "
                      f"{last.iterations} Newton iterations, {reported - start:.1f} s wall")
     stats.wall_time = time.perf_counter() - start
     return Solution.of(last, stats)
+
+
+def _not_finite_at_start(problem, scheme, q, v, a, t, h):
+    """(what, indices, time, stage) if the state, or the residual or tangent where the step
+    of length h from it starts (``Scheme.predict``, at the scheme's stage), is not finite;
+    else None."""
+    q_new = scheme.predict(q, v, a, h)
+    stage = scheme.stage(q_new, *scheme.rates(q_new, q, v, a, h), q, v, a, t, h)
+    found = non_finite(problem, *stage, scheme.coefficients(h))
+    return None if found is None else (*found, stage[3], stage)
 
 
 def _step(problem, scheme, settings, q, v, a, t, h, lu=None, active=None):
