@@ -179,7 +179,8 @@ def build_model(scene, terms=(), **options):
              for i, l in enumerate(data["load"])]
     gravity = data["gravity"]["g"] if "gravity" in data else None
     stress_free = data["path"]["stress_free"]
-    K0 = _reference_curvature(path) if stress_free != "straight" else 0.0
+    reference = mesh.nodal_values(path)
+    K0 = _reference_curvature(mesh, reference) if stress_free != "straight" else 0.0
     release = data["path"]["release_times"] if stress_free == "released" else None
     transport, form = None, "eq30"
     if "transport" in data:
@@ -204,7 +205,7 @@ def build_model(scene, terms=(), **options):
         extra += terms_from_scene(data["term"], directory)
     extra += list(terms)
     options.setdefault("assembly", analysis["assembly"])
-    model = BeltModel(mesh, section, mesh.nodal_values(path), K0=K0, supports=supports,
+    model = BeltModel(mesh, section, reference, K0=K0, supports=supports,
                       loads=loads, gravity=gravity, transport=transport, transport_form=form,
                       terms=extra, path=path, regions=regions, K0_release=release,
                       moving=moving,
@@ -242,8 +243,16 @@ def _gauge_node(mesh, regions):
     return int(np.argmin(np.abs(mesh.x - middle)))
 
 
-def _reference_curvature(path):
+def _reference_curvature(mesh, reference):
+    """K0 at reference arc lengths x [1/m]: the curvature (eq 36) of the initial configuration
+    as the mesh interpolates it, not the path's own.  The path's curvature jumps where a span
+    meets a wrap, which a cubic element cannot follow: K0 from the path would put bending
+    forces of the size EI / h^2 into the element holding the jump (1e12 rad/s^2 of slope
+    acceleration on 10^4 elements), and the initial state would not be stress-free."""
     def K0(x):
         x = np.asarray(x, dtype=float)
-        return path.curvature(np.mod(x.ravel(), path.length)).reshape(x.shape)
+        at = np.mod(x.ravel(), mesh.length) if mesh.closed else x.ravel()
+        _, r_x, r_xx = mesh.evaluate(reference, at)
+        K = (r_x[0] * r_xx[1] - r_x[1] * r_xx[0]) / (r_x[0] ** 2 + r_x[1] ** 2)
+        return K.reshape(x.shape)
     return K0

@@ -95,8 +95,8 @@ def _parser():
                          help="run the cases on the Dask cluster of this scheduler "
                          "(tcp://host:8786; needs pip install 'skfem-belt[dask]')")
     sweep_p.add_argument("--workers", type=int, metavar="N",
-                         help="local worker processes (default: one per core; a Dask cluster has "
-                         "its own)")
+                         help="local worker processes (default: one per core; 0: the cases one "
+                         "after another in this process, for timings; a Dask cluster has its own)")
     sweep_p.add_argument("--quiet", action="store_true", help="no progress bar")
     for name, what in (("plot", "redo the pictures (PNG) of a result folder"),
                        ("render", "redo the ParaView-style stills and animation of a result "

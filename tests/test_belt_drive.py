@@ -431,14 +431,18 @@ def test_energy_bookkeeping_of_the_standard_element(standard_runs):
     F_T . (v_roll - v_c) >= 0 and the shift's work on the normal forces is in shift_power.
     The trapezoidal rule conserves the energy of linear systems exactly; here the contact
     and the large rotation make it second order, and the trapezoid rule for the powers too.
-    Measured max|imbalance| / max|work| = 3.9e-2, 7.1e-3, 1.6e-3 at dt = 5e-4, 2.5e-4,
+
+    One step is left out: the second after t = 0.05 s (where the jump shows in the sampled
+    energies), when the driver's prescribed shift has stopped at once.  Its centre velocity jumps (shift_power 4 W -> 0), the belt sticking on it is
+    stopped by the stick creep c_cT A_c s, a very stiff damper with a ~1e-6 s time constant
+    that no step here resolves: an impact, whose loss (1.5e-4, 1.8e-4 J at dt = 2.5e-4,
+    1.25e-4) the powers sampled at the steps cannot integrate, at any step size.  Without it,
+    measured max|imbalance| / max|work| = 1.2e-2, 1.9e-3, 5.4e-4 at dt = 5e-4, 2.5e-4,
     1.25e-4 (input work 0.13 J, friction 0.026-0.030 J, load 6e-4 J at 0.08 s): order
-    ~2.3.  (The friction's stick creep c_cT A_c s is a very stiff damper; the steps do not
-    resolve its ~1e-6 s time constant, which is what the coarse step's error is.  With
-    generalised-alpha rho_inf = 0 the numerical damping takes energy out of the high modes:
-    measured 1.0e-2 and 6.8e-3 at 5e-4 and 2.5e-4 over 0.1 s, order ~0.6.  At dt = 5e-4
-    two steps ended on unsettled branches, see the xfail above.)  Asserted: the finest below
-    3e-3 and every halving gains more than a factor 2.5 (order > 1.3).
+    1.8-2.6.  (With generalised-alpha rho_inf = 0 the numerical damping takes energy out of
+    the high modes: measured 1.0e-2 and 6.8e-3 at 5e-4 and 2.5e-4 over 0.1 s, order ~0.6.)
+    Asserted: the finest below 3e-3 and every halving gains more than a factor 2.5
+    (order > 1.3).
     """
     relative = {}
     for dt, h in standard_runs.items():
@@ -446,7 +450,10 @@ def test_energy_bookkeeping_of_the_standard_element(standard_runs):
         assert work[-1] > 0.1
         assert np.all(h["friction_power"] >= 0.0)
         assert -cumulative_trapezoid(h["load_power"], h["t"])[-1] > 1e-4
-        relative[dt] = np.abs(error).max() / np.abs(work).max()
+        increments = np.diff(error, prepend=0.0)
+        # error[j] is at t[j + 1]: increment k + 1 is the step t[k + 1] -> t[k + 2]
+        increments[np.flatnonzero(np.isclose(h["t"], 0.05))[0] + 1] = 0.0   # the impact
+        relative[dt] = np.abs(np.cumsum(increments)).max() / np.abs(work).max()
     assert relative[1.25e-4] < 3e-3
     assert relative[2.5e-4] < relative[5e-4] / 2.5
     assert relative[1.25e-4] < relative[2.5e-4] / 2.5

@@ -165,3 +165,25 @@ def test_a_scene_assembled_from_the_forms_gives_the_same_result(name, tmp_path):
     scale = np.abs(results["fast"]).max()
     assert np.abs(results["fast"] - results["forms"]).max() <= 1e-9 * scale
 
+
+
+@pytest.mark.parametrize("elements", [40, 1000])
+def test_the_wrapped_start_is_stress_free_on_meshes_that_miss_the_tangent_points(elements):
+    """``stress_free = "released"`` starts from the wrapped configuration free of bending
+    stress on any mesh: K0 is the curvature of the interpolated path (equal to the belt's own
+    K at every quadrature point), not the path's, whose jump where a span meets a wrap a cubic
+    element cannot follow.  Measured max |elastica residual| at t = 0 with K0 from the path /
+    now: 4.0 / 1.6 N on 40 equal elements, 108 / 1.4e-4 N on 1,000; what is left is the axial
+    force of the interpolation's |r'| - 1 (EA max| |r'| - 1 | = 5.6 N and 3.6e-4 N)."""
+    scene = sb.load_scene(EXAMPLES / "paper_belt_drive_standard.toml",
+                          [f"mesh={{elements = {elements}}}"])
+    model = sb.build_model(scene)
+    elastica = model.term_of(Elastica)
+    g = model.tables.strain(model.reference)
+    K = (g[0] * g[3] - g[1] * g[2]) / (g[0] ** 2 + g[1] ** 2)
+    assert np.abs(K - elastica.K0).max() < 1e-9 * np.abs(K).max()
+    state = model.state(model.initial(), np.zeros(model.n), np.zeros(model.n), 0.0)
+    acc = Accumulator(model.n_full, model.pattern.nnz, False)
+    elastica.add(model, state, acc)
+    stretch = np.sqrt(g[0] ** 2 + g[1] ** 2)
+    assert np.abs(acc.residual).max() < 2.0 * model.section.EA * np.abs(stretch - 1.0).max()

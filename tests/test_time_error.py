@@ -21,6 +21,7 @@ from skfem_belt.analyses.common import newton_settings
 from skfem_belt.analyses.dynamic import make_scheme, step_control, watched_groups
 from skfem_belt.build import build_model
 from skfem_belt.solvers.dynamics import TIME_ERROR, StepControl, TimeErrorControl, integrate
+from skfem_belt.solvers.newton import SolverError
 from skfem_belt.solvers.oversized_steps import OversizedSteps
 from skfem_belt.solvers.schemes import Scheme
 
@@ -102,17 +103,25 @@ def test_the_scenes_step_on_the_paper_drive_gives_no_warning(tmp_path):
     assert "time_error" in header
 
 
-@pytest.mark.parametrize("dt", [5e-3, 10e-3, 20e-3, 50e-3])
+@pytest.mark.parametrize("dt", [10e-3, 20e-3, 50e-3])
 def test_oversized_steps_on_the_paper_drive_warn(dt):
-    """The watch as ``run_dynamic`` sets it up, on the loop alone (no output files)."""
+    """The watch as ``run_dynamic`` sets it up, on the loop alone (no output files), over
+    0.2 s.  (dt = 5 ms sits at the threshold over 0.2 s, 0.99 % of the displacement's range;
+    over the whole 1 s run it warns, 0.064 rad/s off the converged omega: the hard-case test
+    "large step dt = 5 ms" in tests/test_hard_cases.py.)  Steps this long may also stop the
+    run (50 ms: Newton fails at 0.18 s at every step down to dt_min); the warning is due
+    either way, as ``run_dynamic`` writes it beside the failure."""
     scene = sb.load_scene(EXAMPLES / "paper_belt_drive_ale.toml", PAPER + [f"analysis.dt={dt}"])
     model = build_model(scene)
     analysis = scene["analysis"]
     q0, v0 = model.initial(), np.zeros(model.n)
     watch = OversizedSteps(watched_groups(model), q0, v0)
-    integrate(model, q0, v0, 0.0, analysis["t_end"], make_scheme(analysis),
-              step_control(analysis), newton_settings(analysis), observer=watch,
-              stops=model.breakpoints())
+    try:
+        integrate(model, q0, v0, 0.0, analysis["t_end"], make_scheme(analysis),
+                  step_control(analysis), newton_settings(analysis), observer=watch,
+                  stops=model.breakpoints())
+    except SolverError as err:
+        assert "dt_min" in str(err) and dt >= 20e-3
     assert any("the belt's displacement" in w for w in watch.warnings())
 
 

@@ -244,6 +244,7 @@ def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12
     R, J = work.evaluate(evaluate, x, True)
     norm = _norm(R)
     previous = None                    # size of the last update if it was a full step
+    full_steps = True                  # was the last step of the line search a full one?
     for k in range(1, settings.max_iterations + 1):
         work.iterations += 1
         lu = work.factorize(J)
@@ -254,17 +255,23 @@ def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12
         sizes.append(size)
         if _converged(size, previous, settings.tol):
             return result(x + dx, True, k, norm, lu=lu)
-        step = 1.0
+        # the trials of the line search need only the residual; the Jacobian is evaluated at
+        # the point accepted (with the first trial when the last full step was accepted, as
+        # full steps then tend to be accepted again)
+        step, J_new = 1.0, None
         for _ in range(backtracks):
-            R_new, J_new = work.evaluate(evaluate, x + step * dx, True)
+            R_new, J_new = work.evaluate(evaluate, x + step * dx, full_steps and step == 1.0)
             new_norm = _norm(R_new)
             if np.isfinite(new_norm) and new_norm <= (1.0 - 1e-4 * step) * norm:
                 break
             step *= 0.5
         else:
             return result(x, False, k, norm, "the line search found no decrease of the residual")
-        previous = size if step == 1.0 else None     # a damped step says nothing of the rate
+        full_steps = step == 1.0
+        previous = size if full_steps else None     # a damped step says nothing of the rate
         x, R, J, norm = x + step * dx, R_new, J_new, new_norm
+        if J is None:
+            R, J = work.evaluate(evaluate, x, True)
     return result(x, False, settings.max_iterations, norm,
                   f"no convergence in {settings.max_iterations} semi-smooth Newton iterations")
 
