@@ -14,7 +14,9 @@ What it measures
    of each run (``skfem_belt.estimate``) and its effectivity (estimate / true error).
 2. The goal: the fewest elements of an adaptive mesh whose true error is at most 1 % of the
    largest axial force, against the fewest of a uniform, piecewise-uniform or graded mesh that
-   does; met if at most half.
+   does; met if at most half.  Beside it, what no estimator can beat: the loop's own sizing
+   driven by the true element errors (``oracle_study``), and the same drive loaded by 1 N m
+   (``second_load_study``: effectivity and adaptive meshes on a second case).
 3. The dynamic paper drive (1 s at dt = DYNAMIC_DT = 1 ms: at the scene's 2.5 ms the step's
    error, 0.03 rad/s, hides the mesh's): max |omega_driven - omega_ref| over
    time and the mean over 0.8-1 s, against the cached reference of ``belt_drive.py``
@@ -75,12 +77,12 @@ def log(message):
     print(f"[{time.perf_counter() - _T0:7.1f} s] {message}", file=sys.stderr, flush=True)
 
 
-def drive(mesh=None, kind="stationary", t_end=None, contact=None, dt=None):
+def drive(mesh=None, kind="stationary", t_end=None, contact=None, dt=None, torque=LOAD_TORQUE):
     data = tomllib.loads(SCENE_TEXT)
     if kind == "stationary":
         for key in ("t_end", "dt", "scheme", "rho_inf", "output_every", "initial"):
             data["analysis"].pop(key, None)
-        data["pulley"][1]["load_torque"] = LOAD_TORQUE
+        data["pulley"][1]["load_torque"] = torque
     data["analysis"]["kind"] = kind
     if t_end is not None:
         data["analysis"]["t_end"] = t_end
@@ -187,7 +189,8 @@ def stationary_study(workdir, quick):
             + (f"N error {row['N_error']:.4f}, estimate {row['estimate']:.4f}"
                if failure is None else f"FAILED: {failure[:80]}"))
     return dict(reference_elements=ref.model.mesh.n_elements, N_max=scale,
-                p_max=float(p_ref.max()), omega_ref=omega_ref, rows=rows)
+                p_max=float(p_ref.max()), omega_ref=omega_ref, rows=rows,
+                oracle=oracle_study(workdir, x, N_ref, scale))
 
 
 def goal(rows):
@@ -202,6 +205,88 @@ def goal(rows):
     adaptive = best.get("adaptive")
     met = bool(adaptive and best_fixed and adaptive["elements"] <= 0.5 * best_fixed["elements"])
     return dict(best=best, best_fixed=best_fixed, adaptive=adaptive, met=met)
+
+
+ORACLE_START = {"contact_size": 0.0085, "span_size": 0.05, "grading": 2.0}
+ORACLE_LEVELS = 6
+
+
+def element_errors(result, x, N_ref):
+    """max |N_h - N_ref| per element [N], at the reference's arc lengths."""
+    mesh = result.model.mesh
+    e, _ = mesh.locate(x)
+    error = np.abs(result.model.fields(result.q, x)["axial_force"] - N_ref)
+    out = np.zeros(mesh.n_elements)
+    np.maximum.at(out, e, error)
+    return out
+
+
+def oracle_study(workdir, x, N_ref, scale):
+    """What an estimator cannot beat: meshes sized from the true element errors (against the
+    reference) by the adapt loop's own equidistribution, eta ~ h^ORDER aimed at SAFETY x 1 %,
+    coarsening freely, ORACLE_LEVELS levels from the best graded mesh."""
+    from skfem_belt.adapt import MAX_COARSEN, MAX_REFINE, ORDER, SAFETY, equidistributed
+    rows = []
+    result, failure, wall, _ = timed_run(drive(ORACLE_START), workdir)
+    for level in range(ORACLE_LEVELS):
+        if failure:
+            break
+        mesh = result.model.mesh
+        errors = element_errors(result, x, N_ref)
+        factor = np.clip((SAFETY * GOAL * scale / errors) ** (1 / ORDER), 1 / MAX_REFINE,
+                         MAX_COARSEN)
+        nodes = equidistributed(mesh, mesh.element_length * factor)
+        result, failure, wall, _ = timed_run(drive({"nodes": [float(v) for v in nodes]}),
+                                             workdir)
+        row = dict(label=f"oracle level {level + 1}", family="oracle", failure=failure,
+                   elements=result.model.mesh.n_elements, wall=wall)
+        if failure is None:
+            row["N_error"] = float(np.max(np.abs(result.model.fields(result.q, x)
+                                                 ["axial_force"] - N_ref)) / scale)
+            row["estimate"] = estimate(result.model, result.q).largest / scale
+            row["effectivity"] = row["estimate"] / row["N_error"]
+        rows.append(row)
+        log(f"  oracle level {level + 1}: {row['elements']} elements"
+            + (f", N error {row['N_error']:.4f}" if failure is None else " FAILED"))
+    return rows
+
+
+SECOND_TORQUE = 1.0
+SECOND_MESHES = (None, {"contact_size": 0.014, "span_size": 0.05, "grading": 1.5},
+                 {"contact_size": 0.0085, "span_size": 0.05, "grading": 2.0},
+                 {"contact_size": 0.005, "span_size": 0.025}, {"elements": 320},
+                 {"contact_size": 0.0025, "span_size": 0.00625})
+
+
+def second_load_study(workdir, quick):
+    """Effectivity and the adaptive meshes on the drive loaded by SECOND_TORQUE instead of
+    LOAD_TORQUE (the check that nothing is fitted to one case)."""
+    ref, failure, _, _ = timed_run(drive(REFERENCE, torque=SECOND_TORQUE), workdir)
+    assert failure is None, failure
+    x = np.linspace(0.0, ref.model.mesh.length, 20001)[:-1]
+    N_ref = ref.model.fields(ref.q, x)["axial_force"]
+    scale = float(np.max(np.abs(N_ref)))
+    meshes = list(SECOND_MESHES[:3] if quick else SECOND_MESHES) + [
+        {"file": "paper_ale_40.vtu", "adapt": {"tolerance": tol, "max_elements": 400}}
+        for tol in ((0.02,) if quick else (0.02, 0.01, 0.005))]
+    rows = []
+    for mesh in meshes:
+        result, failure, wall, _ = timed_run(drive(mesh, torque=SECOND_TORQUE), workdir)
+        row = dict(label=label(mesh), family=family(mesh), failure=failure,
+                   elements=result.model.mesh.n_elements, wall=wall)
+        if failure is None:
+            row["N_error"] = float(np.max(np.abs(result.model.fields(result.q, x)
+                                                 ["axial_force"] - N_ref)) / scale)
+            row["estimate"] = estimate(result.model, result.q).largest / scale
+            row["effectivity"] = row["estimate"] / row["N_error"]
+            row["levels"] = [(lv["elements"], lv["estimate"])
+                             for lv in result.summary.get("adapt", {}).get("levels", [])]
+        rows.append(row)
+        log(f"  {SECOND_TORQUE:g} N m {row['label']}: {row['elements']} elements"
+            + (f", N error {row['N_error']:.4f}, effectivity {row['effectivity']:.2f}"
+               if failure is None else " FAILED"))
+    return dict(torque=SECOND_TORQUE, reference_elements=ref.model.mesh.n_elements,
+                N_max=scale, rows=rows)
 
 
 # ---- 3. dynamic drive --------------------------------------------------------------------------
@@ -354,7 +439,8 @@ def fmt(v, spec=".3g"):
     return "-" if v is None else format(v, spec)
 
 
-def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrature, elapsed):
+def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrature, elapsed,
+                 second=None):
     out = ["# Adaptive meshes: error against elements and wall time", "",
            f"Generated by `benchmarks/adaptive.py` in {elapsed:.0f} s on "
            + ", ".join(f"{k} {v}" for k, v in info.items()) + ".", "",
@@ -374,6 +460,15 @@ def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrat
         out.append("No comparison: a family never reached 1 %.")
     out += ["", "Per family, the fewest elements within 1 %: " + ", ".join(
         f"{f} {r['elements']} ({r['label']})" for f, r in verdict["best"].items()) + ".", ""]
+    oracle = [r for r in stationary.get("oracle", []) if r["failure"] is None]
+    if oracle:
+        within = [r for r in oracle if r["N_error"] <= GOAL]
+        out += ["What no estimator can beat: meshes sized from the *true* element errors by the "
+                "loop's own equidistribution (`oracle_study`, from the best graded mesh): "
+                + ", ".join(f"{r['elements']} elements {100 * r['N_error']:.2f} %"
+                            for r in oracle) + "; "
+                + (f"the fewest within 1 %: {min(r['elements'] for r in within)}"
+                   if within else "none within 1 %") + ".", ""]
     out += ["## 1. Stationary paper drive (12 rad/s, 3 N m, gravity)", "",
             f"Reference: {stationary['reference_elements']} elements, max N "
             f"{stationary['N_max']:.2f} N, max p {stationary['p_max']:.0f} Pa, omega_driven "
@@ -400,13 +495,31 @@ def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrat
     failed = [r for r in stationary["rows"] if r["failure"]]
     out += ["", f"Effectivity over all {eff.size} solved meshes: {eff.min():.2f} - "
             f"{eff.max():.2f} (median {np.median(eff):.2f}); outside [1/3, 3]: "
-            + (", ".join(outside) or "none") + ".  Estimates above 3x the true error are "
-            "the floor the wraps' element size sets where the friction reverses before the "
-            "belt leaves the driver (a kink in N that neither the split of the loads nor the "
-            "recovered interpolant follows inside an element; skfem_belt/estimate.py)."
+            + (", ".join(outside) or "none") + ".  Above 3: the element holding the kink "
+            "of N where the friction reverses before the belt leaves the driver, which no "
+            "interpolant of nodal values follows exactly.  Below 1/3: the stick/slip "
+            "transition on the driver a few millimetres off (the discrete contact decides "
+            "stick or slip at two points per element), N_h off along the slip zone by that "
+            "shift times N' but in equilibrium with its own contact forces, which no local "
+            "indicator sees (skfem_belt/estimate.py)."
             + (f"  {len(failed)} fixed meshes found no drift-free steady state (their Newton "
                "solve from the static state failed: " + ", ".join(r["label"] for r in failed)
                + ")." if failed else ""), ""]
+    if second:
+        out += [f"### 1b. The same drive loaded by {second['torque']:g} N m", "",
+                f"Reference {second['reference_elements']} elements, max N "
+                f"{second['N_max']:.2f} N.", "",
+                "| mesh | family | elements | N error | estimate | effectivity | adapt levels |",
+                "| --- | --- | --- | --- | --- | --- | --- |"]
+        for r in second["rows"]:
+            if r["failure"]:
+                out.append(f"| {r['label']} | {r['family']} | {r['elements']} | failed: "
+                           f"{r['failure'][:80]} | | | |")
+                continue
+            out.append(f"| {r['label']} | {r['family']} | {r['elements']} | "
+                       f"{r['N_error']:.4f} | {r['estimate']:.4f} | {r['effectivity']:.2f} | "
+                       + " -> ".join(f"{n} ({e:.3g})" for n, e in r["levels"]) + " |")
+        out.append("")
     out += [f"## 2. Dynamic paper drive, {dynamic['t_end']:g} s at dt = {DYNAMIC_DT:g} s", "",
             "Against the cached 158-element, dt = 1e-4 reference of `belt_drive.py` (itself "
             "uncertain by about 0.004 rad/s); the step's own error is part of every number.", "",
@@ -470,10 +583,13 @@ def main(argv=None):
         if args.only_quadrature:
             stationary, verdict, dynamic, statics = (earlier[k] for k in ("stationary", "goal",
                                                                           "dynamic", "statics"))
+            second = earlier.get("second")
         else:
             log("stationary drive")
             stationary = stationary_study(workdir, args.quick)
             verdict = goal(stationary["rows"])
+            log(f"stationary drive, {SECOND_TORQUE:g} N m")
+            second = second_load_study(workdir, args.quick)
             log("dynamic drive")
             dynamic = dynamic_study(workdir, args.quick)
             log("statics")
@@ -488,10 +604,10 @@ def main(argv=None):
     png = args.out / "adaptive.png"
     write_plot(png, stationary, dynamic, statics, quadrature)
     write_report(args.out / "adaptive.md", png, info, stationary, verdict, dynamic, statics,
-                 quadrature, elapsed)
+                 quadrature, elapsed, second)
     numbers.write_text(json.dumps(
         dict(stationary=stationary, goal=verdict, dynamic=dynamic, statics=statics,
-             quadrature=quadrature, elapsed=elapsed),
+             quadrature=quadrature, elapsed=elapsed, second=second),
         indent=1, default=lambda o: o.item() if hasattr(o, "item") else str(o)))
     log(f"wrote {args.out / 'adaptive.md'}")
 

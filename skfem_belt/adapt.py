@@ -4,32 +4,41 @@ The loop
 --------
 From the scene's own mesh: solve, estimate (``estimate``: max |N_h - N| per element), and
 stop once the estimate is at most ``tolerance`` times the largest axial force.  Otherwise
-the elements are split (or pairs merged) to the sizes that the estimate asks for, the state
-is transferred to the new mesh and solved again from there (not from the reference
-configuration), until the estimate is below the tolerance or the mesh would need more than
-``max_elements`` (or ``MAX_LEVELS`` levels): then the last mesh is kept with a warning (the
-analyses put it into summary.json's "adapt" and "warnings" and print it).
+the mesh is rebuilt to the sizes that the estimate asks for, the state is transferred to the
+new mesh and solved again from there (not from the reference configuration), until the
+estimate is below the tolerance or the mesh would need more than ``max_elements`` (or
+``MAX_LEVELS`` levels): then the last mesh is kept with a warning (the analyses put it into
+summary.json's "adapt" and "warnings" and print it).
 
 Sizes
 -----
 The axial force error of an element shrinks like h^ORDER: r' of the cubic Hermite element
 converges like h^3, and so does N = EA (|r'| - 1) once the mesh resolves the bending boundary
-layers (measured on the paper's drive, meshes 40-78-158-316: orders 1.4, 2.3, 2.8).  An element
-with indicator eta is split into k equal parts, k^ORDER >= eta / (SAFETY target) (any k: powers
-of 2 would make elements up to 2x smaller than asked); two neighbours whose indicators, scaled
-to their merged length, stay below COARSEN times the target are merged.  Then elements longer than GRADING times a neighbour are split.  Nodes that
-supports and loads sit on, and the scene's first node, are never removed.  What this costs
-against an ideal mesh: on the paper's drive at 1 %, 79 elements where the sizes h^3 ~
-1 / error of a fine mesh's true errors ask for about 65 (the error of one element also
-depends on its neighbours: a level gets to about 2x the target, not to it, and the next level
-adds elements where the first put too few and merges only where it put far too many).
+layers (measured on the paper's drive, meshes 40-78-158-316: orders 1.4, 2.3, 2.8).  So an
+element with indicator eta above the goal (SAFETY x the target) asks for the size
+h (goal / eta)^(1/ORDER); one below it keeps its size, or asks for MAX_COARSEN times it where
+eta MAX_COARSEN^ORDER stays below the goal (``asked_sizes``).  The asked sizes become a field
+along the belt whose slope is at most SLOPE (``size_field``), and the new nodes equidistribute
+it, ceil(int dx / h) elements between consecutive nodes that must stay (``equidistributed``):
+one level sizes the elements, where bisection would need a level per halving; neighbours
+differ by at most GRADING (split if rounding leaves more).  Nodes that supports and loads
+sit on, and the scene's first node, are kept.
+
+What this costs against an ideal mesh (benchmarks/reports/adaptive.md): on the paper's drive
+the same equidistribution driven by the true element errors instead of the estimate reaches
+1 % with about 65 elements; the loop needs 70-80.  The margin of the coarsening is what keeps
+the levels monotone: coarsening to the goal itself (the field aiming at the goal from below
+too) gets 64 elements at 0.7 % for one tolerance, but for others swings between 55 and 70
+elements for all eight levels without settling, an element's error depending on its
+neighbours' sizes and the estimate changing by 30 % between similar meshes.
 
 Transfer
 --------
-Splitting a cubic Hermite element inserts nodes whose position and slope are those of the old
-element: the new mesh holds the old configuration exactly.  A merged pair keeps the position
-and slope of its outer nodes (the one place where the transfer is an interpolation).  The DOFs
-of the terms (pulley angles or their rates) and the transport speed carry over unchanged.
+The new nodes take the position and slope of the old solution there (the old element's cubic
+Hermite interpolant): where the new mesh refines the old one (nodes inserted into an old
+element) it holds the old configuration exactly; elsewhere the new interpolant of those nodal
+values differs from the old one by the interpolation error.  The DOFs of the terms (pulley
+angles or their rates) and the transport speed carry over unchanged.
 """
 import time
 from dataclasses import dataclass, field, replace
@@ -40,11 +49,14 @@ from .build import build_model
 from .estimate import estimate
 
 ORDER = 3.0             # convergence order of an element's indicator in its size
-SAFETY = 1.0            # refine to the target itself (less: fewer levels, more elements)
-COARSEN = 0.8           # merge pairs whose merged indicator is predicted below this x target
-                        # (1.0: the next level splits some merged pairs again)
-GRADING = 2.0           # largest length ratio of neighbouring elements
-MAX_PARTS = 8           # parts one element is split into per level
+SAFETY = 0.6            # size elements for this fraction of the target: the error of an
+                        # element also depends on its neighbours' sizes
+MAX_REFINE = 8          # an element shrinks at most this much per level ...
+MAX_COARSEN = 2.0       # ... and grows at most this much
+SLOPE = 0.5             # largest rate of change of the size field, |dh/dx|: neighbouring
+                        # elements differ by at most about (1 + SLOPE / 2) / (1 - SLOPE / 2)
+GRADING = 2.0           # largest length ratio of neighbouring elements (the contract)
+SUBSAMPLES = 8          # points per old element where the size field is sampled
 MAX_LEVELS = 8
 
 
@@ -82,62 +94,101 @@ class Adapted:
 
 # ---- meshes -----------------------------------------------------------------------------------
 
-def adapted_lengths(lengths, indicator, target, closed, fixed=()):
-    """Element lengths of the adapted mesh, in order from the first node.  ``fixed``: indices
-    of nodes (node i starts element i) that must stay."""
-    n = lengths.size
-    parts = np.ceil((indicator / (SAFETY * target)) ** (1.0 / ORDER) - 1e-9)
-    parts = np.clip(parts, 1, MAX_PARTS).astype(int)
-    pieces, i = [], 0
-    fixed = set(int(f) for f in fixed)
-    while i < n:
-        j = i + 1
-        if j < n and j not in fixed and parts[i] == parts[j] == 1:
-            merged = lengths[i] + lengths[j]
-            # the pair's indicators scaled to the merged length by h^ORDER
-            predicted = max(indicator[i] * (merged / lengths[i]) ** ORDER,
-                            indicator[j] * (merged / lengths[j]) ** ORDER)
-            if predicted < COARSEN * target:
-                pieces.append(merged)
-                i += 2
-                continue
-        pieces += [lengths[i] / parts[i]] * parts[i]
-        i += 1
-    return _graded(np.array(pieces), closed)
+def asked_sizes(lengths, indicator, target):
+    """The size each element asks for: above ``target``, the size at which its indicator,
+    scaled by h^ORDER, would be ``target`` (at most MAX_REFINE times smaller); below, its
+    own length, or MAX_COARSEN times that where the indicator scaled so stays below
+    ``target`` (coarsening only with that margin: sizes that aim at the target from below
+    too make the levels swing about it, an element's error depending on its neighbours')."""
+    refine = np.maximum(target / np.maximum(indicator, 1e-300), 1.0 / MAX_REFINE ** ORDER)
+    coarsen = np.where(indicator * MAX_COARSEN ** ORDER <= target, MAX_COARSEN, 1.0)
+    return lengths * np.where(indicator > target, refine ** (1.0 / ORDER), coarsen)
 
 
-def _graded(lengths, closed):
+def size_field(mesh, sizes):
+    """The asked sizes as a field along the belt, (x, h) at SUBSAMPLES points per element
+    (x from the first node, over the whole loop for a closed belt), made SLOPE-Lipschitz:
+    h(x) = min over y of sizes(y) + SLOPE |x - y|, the largest field below the asked sizes
+    whose neighbouring elements differ little."""
+    s = (np.arange(SUBSAMPLES) + 0.5) / SUBSAMPLES
+    x = (mesh.element_start - mesh.x[0])[:, None] + mesh.element_length[:, None] * s
+    x, h = x.ravel(), np.repeat(sizes, SUBSAMPLES)
+    if mesh.closed:                                   # three laps: the envelope wraps around
+        x_all = np.concatenate((x - mesh.length, x, x + mesh.length))
+        h_all = np.tile(h, 3)
+    else:
+        x_all, h_all = x, h
+    ahead = SLOPE * x_all + np.minimum.accumulate(h_all - SLOPE * x_all)
+    back = -SLOPE * x_all + np.minimum.accumulate((h_all + SLOPE * x_all)[::-1])[::-1]
+    field = np.minimum(ahead, back)
+    if mesh.closed:
+        field = field[x.size:2 * x.size]
+    edges = (min(field[0], field[-1]),) * 2 if mesh.closed else (field[0], field[-1])
+    return (np.concatenate(([0.0], x, [mesh.length])),
+            np.concatenate(([edges[0]], field, [edges[1]])))
+
+
+def equidistributed(mesh, sizes, fixed=()):
+    """Node arc lengths whose element lengths follow the ``size_field`` of ``sizes``: between
+    consecutive ``fixed`` nodes (indices; node 0 always), ceil(int 1/h dx) elements, each with
+    an equal share of that integral."""
+    x, h = size_field(mesh, sizes)
+    count = np.concatenate(([0.0], np.cumsum(np.diff(x) * 0.5 * (1 / h[1:] + 1 / h[:-1]))))
+    cuts = [mesh.x[int(f)] - mesh.x[0] for f in fixed]
+    offsets = np.unique(np.concatenate(([0.0, mesh.length], cuts)))   # an open end is one
+    nodes = []
+    for lo, hi in zip(offsets[:-1], offsets[1:]):
+        c_lo, c_hi = np.interp([lo, hi], x, count)
+        parts = max(1, int(np.ceil(c_hi - c_lo - 1e-9)))
+        nodes.append(np.interp(c_lo + (c_hi - c_lo) * np.arange(parts) / parts, count, x))
+    nodes = mesh.x[0] + np.concatenate(nodes)
+    if not mesh.closed:
+        nodes = np.append(nodes, mesh.x[-1])
+    return _snap(_graded(nodes, mesh), mesh.x)
+
+
+def _graded(nodes, mesh):
     """Split elements into equal parts until neighbours differ by at most GRADING in length."""
+    edges = np.append(nodes, nodes[0] + mesh.length) if mesh.closed else nodes
+    lengths = np.diff(edges)
     while True:
-        before = np.roll(lengths, 1) if closed else np.concatenate(([np.inf], lengths[:-1]))
-        after = np.roll(lengths, -1) if closed else np.concatenate((lengths[1:], [np.inf]))
+        if mesh.closed:
+            before, after = np.roll(lengths, 1), np.roll(lengths, -1)
+        else:
+            before = np.concatenate(([np.inf], lengths[:-1]))
+            after = np.concatenate((lengths[1:], [np.inf]))
         parts = np.ceil(lengths / (GRADING * np.minimum(before, after)) - 1e-9).astype(int)
         parts = np.maximum(parts, 1)
         if np.all(parts == 1):
-            return lengths
+            break
         lengths = np.repeat(lengths / parts, parts)
+    out = nodes[0] + np.concatenate(([0.0], np.cumsum(lengths)))
+    if mesh.closed:
+        return out[:-1]
+    out[-1] = nodes[-1]
+    return out
 
 
 def adapted_nodes(mesh, indicator, target, max_elements, fixed=()):
     """Node arc lengths of the adapted mesh and whether ``max_elements`` held it back.
 
-    If the sizes the indicator asks for need more than ``max_elements`` elements, the target
-    of the refinement is raised until they fit (the worst elements are refined first)."""
+    Each element asks for the size at which its indicator would be SAFETY x ``target``
+    (``asked_sizes``); the mesh equidistributes that field (``equidistributed``): one level
+    sizes the elements instead of bisecting them, and coarsens where the indicator is far
+    below the target.  If that needs more than ``max_elements`` elements, the target is
+    raised until it fits (the worst elements are refined first)."""
     limited = False
-    goal = target
+    goal = SAFETY * target
     while True:
-        lengths = adapted_lengths(mesh.element_length, indicator, goal, mesh.closed, fixed)
-        if lengths.size <= max_elements or goal > indicator.max():
+        nodes = equidistributed(mesh, asked_sizes(mesh.element_length, indicator, goal), fixed)
+        elements = nodes.size if mesh.closed else nodes.size - 1
+        if elements <= max_elements or goal > indicator.max():
             break
         limited = True
         goal *= 1.25
-    if lengths.size > max_elements:            # grading alone exceeds the budget: keep the mesh
+    if elements > max_elements:                # grading alone exceeds the budget: keep the mesh
         return mesh.x.copy(), True
-    x = mesh.x[0] + np.concatenate(([0.0], np.cumsum(lengths)))
-    x = x[:-1] if mesh.closed else x
-    if not mesh.closed:
-        x[-1] = mesh.x[-1]
-    return _snap(x, mesh.x), limited
+    return nodes, limited
 
 
 def _snap(x, old):

@@ -21,28 +21,44 @@ linear problem (the test function 1 on one side of the node, the Hermite value f
 the element and 0 beyond is in the finite element space: Galerkin orthogonality).  So:
 
 1. element end forces a_e, b_e at the position DOFs of element e's first and last node;
-2. the nodal loads: P_i = b_(e-1) + a_e is the jump of the discrete force vector across node
-   i (axial and shear force together), which equilibrium makes equal to the loads lumped there;
-   their split between the two elements assumes the load density linear between nodes
-   (solved from the consistent load matrix), except at nodes where a point force acts
-   (supports, nodal loads, a gauge spring, the ends of an open belt): there the nodal load
-   is that force and the density is interpolated from the neighbours;
+2. the nodal loads: the sums of the element forces at each node's value DOFs (the jump of
+   the discrete force vector there, axial and shear force together) and at its slope DOFs,
+   which equilibrium makes equal to the loads lumped there.  Their split between the two
+   elements takes the load density linear on each element and free to jump at the nodes:
+   two unknowns per element, two equations per node, the value and the slope moments
+   (``load_density``).  The slope moments are what tell the two sides of a node apart: a
+   density continuous at the nodes (the one equation per node of the value DOFs alone)
+   smears the jump of the friction where it reverses over the neighbouring elements.  At
+   nodes where a point force acts (supports, nodal loads, a gauge spring, the ends of an
+   open belt) the nodal loads hold it instead, and the density and its slope continue there;
 3. N = n . t at both ends of each element, n its end force minus its share of the loads: the
    recovered axial force there (the two elements at a node agree unless a point force acts);
 4. N* on each element: the cubic Hermite interpolant of the recovered end values with the
-   slopes of the parabola through each node's mean value and its neighbours'; the indicator is
-   max |N* - N_h| over the element, sampled at ``SAMPLES`` + 1 points.
+   slopes of the smoothest parabola through each node's mean value and two neighbours'
+   (``nodal_slopes``: of the three stencils, the one with the smallest second divided
+   difference, as ENO reconstructions choose, so that a slope is not averaged across the
+   kink of N where the friction reverses); the indicator is max |N* - N_h| over the element,
+   sampled at ``SAMPLES`` + 1 points.
+
+Why not the element's own equilibrium inside it (N*' = -f . t + Q kappa from the recovered
+density, or n* = n_a - int f projected on the discrete tangent): measured, it follows what
+the discrete solution does inside a too long element (its density is fitted to that
+solution's own nodal loads) and misses errors of 10 % of the largest force where elements
+are 30 mm long on a wrap; the interpolant of step 4 takes only nodal values, from three
+elements, and sees them.
 
 Measured effectivity (estimate / true error; ``tests/test_adapt.py``,
 ``benchmarks/reports/adaptive.md``): 1.00 on the cantilever under a tip moment and under a tip
 load (exact solutions, 8-64 elements, also where locking puts N_h off by 100 times N); on the
-paper's drive against 630 elements, 0.46-4.5 over 77 uniform, piecewise-uniform, graded and
-adapted meshes (median 1.26).  Above 3 it is where the wraps' elements set a floor to the
-estimate: just before the belt leaves the driver the friction reverses, N' jumps by about
-1000 N/m within a few millimetres, and neither the linear load density of step 2 nor the
-C1 interpolant of step 4 follows that kink inside an element.  The floor is about 1.8 N with
-8.5 mm elements on the wraps, 0.5 N with 5 mm and 0.13 N with 2.5 mm, up to 3.6x the true
-error there: conservative, it makes the adaptive meshes finer on the wraps than they need.
+paper's drive against 630 elements, loaded by 3 N m and by 1 N m, see the report for each
+mesh.  Where it leaves [1/3, 3]:
+
+- the element that holds the friction reversal just before the belt leaves the driver (N'
+  jumps by about 1000 N/m within 2-3 mm): a kink at a node or inside an element that no
+  interpolant of nodal values follows exactly; conservative there (up to 3.8x);
+- meshes whose stick/slip transition on the driver sits a few millimetres off (uniform 8 mm
+  elements: 0.28): N_h is off along the whole slip zone by the shift times N', but locally
+  in equilibrium, which no local indicator sees (pollution).
 
 The contact pressure gets an indicator of its resolution (``pressure``, [Pa]): the same
 interpolant of its own nodal values against the pressure itself, reported with each level's
@@ -60,9 +76,10 @@ from .terms.elastic import Elastica
 from .terms.loads import NodalLoads
 
 SAMPLES = 16            # points per element where N* - N_h is compared
-# consistent load matrix of a linear load density against the Hermite value functions:
-# int_0^1 (1 - s) H0 ds = 0.35, int_0^1 s H0 ds = 0.15 (and mirrored for H1), times h
-_NEAR, _FAR = 0.35, 0.15
+# moments of a linear load density (value a at s = 0, b at s = 1) against the Hermite shape
+# functions of eqs 11-13, per element length h (values H0, H2) and h^2 (slopes H1, H3):
+# rows H0, H1, H2, H3, columns a, b; e.g. int_0^1 (1 - s) s (1 - s)^2 ds = 1/20
+_MOMENTS = np.array([[0.35, 0.15], [1 / 20, 1 / 30], [0.15, 0.35], [-1 / 30, -1 / 20]])
 
 
 @dataclass(frozen=True)
@@ -92,12 +109,12 @@ def end_axial_forces(model, q_full, t=None):
     h = mesh.element_length
     start = np.arange(mesh.n_elements)
     end = (start + 1) % mesh.n_nodes
-    loads = np.zeros((mesh.n_nodes, 2))
-    np.add.at(loads, start, first)
-    np.add.at(loads, end, last)
-    density = _load_density(mesh, loads, _point_nodes(model))
-    share_first = h[:, None] * (_NEAR * density[start] + _FAR * density[end])
-    share_last = h[:, None] * (_FAR * density[start] + _NEAR * density[end])
+    loads = np.zeros((mesh.n_nodes, 4))                   # value x, y and slope x, y
+    np.add.at(loads, start, forces[:, 0:4])
+    np.add.at(loads, end, forces[:, 4:8])
+    density = load_density(mesh, loads, _point_nodes(model))
+    share_first = h[:, None] * (_MOMENTS[0, 0] * density[:, 0] + _MOMENTS[0, 1] * density[:, 1])
+    share_last = h[:, None] * (_MOMENTS[2, 0] * density[:, 0] + _MOMENTS[2, 1] * density[:, 1])
     slope = q_full[mesh.nodal_dofs[2:]]
     tangent = (slope / np.hypot(slope[0], slope[1])).T
     return (np.einsum("ec,ec->e", share_first - first, tangent[start]),
@@ -115,56 +132,72 @@ def _point_nodes(model):
     return sorted(nodes)
 
 
-def _load_density(mesh, loads, point_nodes):
-    """Nodal values of a load density linear between nodes whose consistent nodal loads are
-    ``loads``; at ``point_nodes`` the nodal load is a point force and the density is
-    interpolated from the neighbours (extrapolated as constant at an open end)."""
+def load_density(mesh, loads, point_nodes):
+    """The load density, linear on each element and free to jump at the nodes, whose moments
+    against the Hermite functions are the nodal ``loads`` (n_nodes, 4: value x, y, slope x,
+    y): (n_elements, 2, 2), its value at the first and the last node of each element per
+    component.  Two equations per node (value and slope) for two unknowns per element.  At
+    ``point_nodes`` the nodal loads hold a point force or moment instead: there the density
+    and its slope are continuous (at an open end: constant on the end element)."""
     h = mesh.element_length
     n = mesh.n_nodes
-    start = np.arange(mesh.n_elements)
-    end = (start + 1) % n
-    rows = [start, start, end, end]
-    cols = [start, end, start, end]
-    values = [_NEAR * h, _FAR * h, _FAR * h, _NEAR * h]
+    element = np.arange(mesh.n_elements)
+    ends = (element, (element + 1) % n)
+    unknown = 2 * element[:, None] + np.arange(2)                   # (a, b) of each element
     point = np.zeros(n, dtype=bool)
     point[point_nodes] = True
-    keep = [~point[r] for r in rows]
-    rows, cols, values = ([a[k] for a, k in zip(arrays, keep)] for arrays in (rows, cols, values))
-    rhs = np.where(point[:, None], 0.0, loads)
+    rows, cols, values = [], [], []
+    for moment, (node, row, length) in enumerate(((ends[0], 0, h), (ends[0], 1, h**2),
+                                                   (ends[1], 0, h), (ends[1], 1, h**2))):
+        keep = ~point[node]
+        for k in range(2):
+            rows.append(2 * node[keep] + row)
+            cols.append(unknown[keep, k])
+            values.append(length[keep] * _MOMENTS[moment, k])
     for i in np.flatnonzero(point):
-        if not mesh.closed and i in (0, n - 1):
-            rows.append(np.array([i, i]))
-            cols.append(np.array([i, 1 if i == 0 else n - 2]))
+        before, after = np.flatnonzero(ends[1] == i), np.flatnonzero(ends[0] == i)
+        if before.size and after.size:
+            b, a = before[0], after[0]
+            rows.append(np.array([2 * i, 2 * i] + [2 * i + 1] * 4))
+            cols.append(np.array([2 * b + 1, 2 * a, 2 * b, 2 * b + 1, 2 * a, 2 * a + 1]))
+            values.append(np.array([1.0, -1.0, -1 / h[b], 1 / h[b], 1 / h[a], -1 / h[a]]))
+        else:
+            e = (before if before.size else after)[0]
+            rows.append(np.array([2 * i, 2 * i]))
+            cols.append(np.array([2 * e, 2 * e + 1]))
             values.append(np.array([1.0, -1.0]))
-            continue
-        h_before, h_after = h[(i - 1) % mesh.n_elements], h[i % mesh.n_elements]
-        w = h_after / (h_before + h_after)          # linear interpolation at x_i
-        rows.append(np.array([i, i, i]))
-        cols.append(np.array([i, (i - 1) % n, (i + 1) % n]))
-        values.append(np.array([1.0, -w, w - 1.0]))
-    matrix = sp.csc_matrix((np.concatenate(values), (np.concatenate(rows),
-                                                      np.concatenate(cols))), shape=(n, n))
-    return spsolve(matrix, rhs).reshape(n, 2)
+    rows, cols, values = (np.concatenate(a) for a in (rows, cols, values))
+    used, rows = np.unique(rows, return_inverse=True)      # an open end has no slope equation
+    rhs = loads.reshape(2 * n, 2)                          # rows: value, slope of each node
+    rhs = np.where(np.repeat(point, 2)[:, None], 0.0, rhs)[used]
+    matrix = sp.csc_matrix((values, (rows, cols)), shape=(used.size, 2 * mesh.n_elements))
+    return spsolve(matrix, rhs).reshape(mesh.n_elements, 2, 2)
 
 
 def nodal_slopes(mesh, values):
-    """Slopes at the nodes of the parabola through each node and its two neighbours (the
-    nearest three at the ends of an open belt)."""
+    """Slopes at the nodes of the smoothest parabola through the node and two neighbours: of
+    the stencils (i-2, i-1, i), (i-1, i, i+1) and (i, i+1, i+2), the one with the smallest
+    second divided difference (ENO, essentially non-oscillatory; the centred one on a tie,
+    only those inside an open belt), so that a slope is not averaged across a kink of the
+    field next to its node (the friction reversals in the wraps)."""
     x = mesh.x
-    if mesh.closed:
-        gaps = mesh.element_length                         # gaps[i] = x[i+1] - x[i]
-        before, after = np.roll(gaps, 1), gaps
-        back = (values - np.roll(values, 1)) / before
-        ahead = (np.roll(values, -1) - values) / after
-        return (back * after + ahead * before) / (before + after)
-    gaps = np.diff(x)
-    steps = np.diff(values) / gaps
-    inner = (steps[:-1] * gaps[1:] + steps[1:] * gaps[:-1]) / (gaps[:-1] + gaps[1:])
-    h1, h2 = gaps[0], gaps[1]
-    first = (steps[0] * (2 * h1 + h2) - steps[1] * h1) / (h1 + h2)
-    h1, h2 = gaps[-2], gaps[-1]
-    final = (steps[-1] * (2 * h2 + h1) - steps[-2] * h2) / (h1 + h2)
-    return np.concatenate(([first], inner, [final]))
+    if mesh.closed:                          # two nodes of the neighbouring laps on each side
+        x = np.concatenate((x[-2:] - mesh.length, x, x[:2] + mesh.length))
+        values = np.concatenate((values[-2:], values, values[:2]))
+    else:                                    # stencils reaching beyond the ends do not count
+        x = np.concatenate(([np.nan] * 2, x, [np.nan] * 2))
+        values = np.concatenate(([np.nan] * 2, values, [np.nan] * 2))
+    node = np.arange(2, x.size - 2)
+    slopes, roughness = [], []
+    for first in (node - 1, node - 2, node):                   # centred, behind, ahead
+        x0, x1, x2 = (x[first + k] for k in range(3))
+        v0, v1, v2 = (values[first + k] for k in range(3))
+        d01, d12 = (v1 - v0) / (x1 - x0), (v2 - v1) / (x2 - x1)
+        d012 = (d12 - d01) / (x2 - x0)
+        slopes.append(d01 + d012 * (2 * x[node] - x0 - x1))
+        roughness.append(np.where(np.isnan(d012), np.inf, np.abs(d012)))
+    choice = np.argmin(np.array(roughness), axis=0)
+    return np.choose(choice, slopes)
 
 
 def nodal_mean(mesh, start_values, end_values):

@@ -93,8 +93,9 @@ MESH = Table("mesh", "nodes along the reference arc length (give one of elements
                  "dynamic run adapts on its initial stationary or static state at the scene's "
                  "full speed before it starts), starting from the mesh given here: solve, "
                  "estimate the error of the axial force per element (a recovery of N from the "
-                 "jumps of its slope, skfem_belt/estimate.py), bisect or merge elements, "
-                 "solve again from the transferred state; each level's mesh is written to "
+                 "jumps of its slope, skfem_belt/estimate.py), size every element for the "
+                 "tolerance (an error ~ h^3 per element, neighbours within 2x), solve again "
+                 "from the transferred state; each level's mesh is written to "
                  "meshes/level_<k>.vtu and summary.json \"adapt\" lists the levels, e.g. "
                  "{ tolerance = 0.01, max_elements = 400 }", item=Table(
                      "mesh.adapt", "adaptation targets", {

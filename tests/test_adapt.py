@@ -16,9 +16,9 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 import skfem_belt as sb
-from skfem_belt.adapt import adapted_nodes, transfer_belt
+from skfem_belt.adapt import GRADING, adapted_nodes, transfer_belt
 from skfem_belt.beltpath import read_mesh
-from skfem_belt.estimate import estimate
+from skfem_belt.estimate import estimate, load_density, nodal_slopes
 from skfem_belt.mesh import BeltMesh
 
 from test_verification_statics import EI, L, NodalLoad, cantilever, solve_static, \
@@ -46,12 +46,18 @@ def run(data, tmp_path, name):
     return sb.run(sb.Scene.from_dict(data, source=DRIVE), out=tmp_path / name)
 
 
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory):
+def drive_reference(folder, torque):
     """(x, N) of the drive on 630 elements at 20000 arc lengths."""
-    result = run(drive_data(REFERENCE_MESH), tmp_path_factory.mktemp("adapt"), "reference")
+    data = drive_data(REFERENCE_MESH)
+    data["pulley"][1]["load_torque"] = torque
+    result = run(data, folder, f"reference_{torque:g}")
     x = np.linspace(0.0, result.model.mesh.length, 20001)[:-1]
     return x, result.model.fields(result.q, x)["axial_force"]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    return drive_reference(tmp_path_factory.mktemp("adapt"), LOAD_TORQUE)
 
 
 def true_error(result, reference):
@@ -78,19 +84,70 @@ def test_hermite_insertion_is_exact(closed):
         np.testing.assert_allclose(after, before, rtol=0.0, atol=1e-11 * np.abs(before).max())
 
 
-def test_adapted_nodes_grade_keep_fixed_nodes_and_respect_max_elements():
+def test_adapted_nodes_size_grade_keep_fixed_nodes_and_respect_max_elements():
+    """One bad element among tiny indicators: one level sizes it for SAFETY x the target
+    (eta ~ h^3: 10 -> 0.6 asks for h (0.06)^(1/3) = 0.039), coarsens the others (2x where
+    8 eta stays below the goal) with a size field of slope 0.5 in between."""
     mesh = BeltMesh.uniform(1.0, 10)
     indicator = np.full(10, 1e-6)
-    indicator[6] = 10.0                                     # one bad element, others tiny
+    indicator[6] = 10.0
     nodes, limited = adapted_nodes(mesh, indicator, 1.0, 400, fixed=[0, 4, 10])
     h = np.diff(nodes)
     ratio = h[1:] / h[:-1]
-    assert not limited and np.all(ratio <= 2.0 + 1e-9) and np.all(1.0 / ratio <= 2.0 + 1e-9)
+    assert not limited and np.all(ratio <= 1.6) and np.all(1.0 / ratio <= 1.6) and GRADING >= 1.6
     assert np.isin([0.0, 0.4, 1.0], nodes).all()            # supports' and loads' nodes stay
-    assert h.min() == pytest.approx(0.1 / 3)    # 10 / 3^3 < 1 < 10 / 2^3: three parts
-    assert h.max() == pytest.approx(0.2)                    # coarse elements merged
-    nodes, limited = adapted_nodes(mesh, indicator, 1.0, 12, fixed=[0, 4, 10])
-    assert limited and nodes.size - 1 <= 12
+    asked = 0.1 * (0.6 / 10.0) ** (1 / 3)
+    inside = (nodes[:-1] >= 0.6) & (nodes[1:] <= 0.7)         # the old bad element
+    assert np.all(h[inside] <= asked) and h[inside].min() >= 0.8 * asked
+    assert h.max() > 0.1 and h.size == 12                     # coarsened away from it
+    nodes, limited = adapted_nodes(mesh, indicator, 1.0, 9, fixed=[0, 4, 10])
+    assert limited and nodes.size - 1 <= 9
+
+
+def test_load_density_is_exact_for_densities_linear_on_each_element():
+    """The nodal value and slope moments of a load density that is linear on each element and
+    jumps at the nodes (the friction reversing at a node) give that density back; at a point
+    node (a support's reaction in its loads) the density continues instead."""
+    rng = np.random.default_rng(3)
+    for closed in (True, False):
+        nodes = np.sort(rng.uniform(0.0, 1.0, 9))
+        mesh = (BeltMesh(nodes, closed=True, length=1.2) if closed
+                else BeltMesh(np.concatenate(([0.0], nodes, [1.2]))))
+        density = rng.normal(size=(mesh.n_elements, 2, 2))     # element, end, component
+        point = [] if closed else [0, 5, mesh.n_nodes - 1]
+        if point:                                   # continuous in value and slope at node 5
+            slope = (density[4, 1] - density[4, 0]) / mesh.element_length[4]
+            density[5, 0] = density[4, 1]
+            density[5, 1] = density[5, 0] + slope * mesh.element_length[5]
+            for e in (0, mesh.n_elements - 1):      # constant on the end elements
+                density[e, 1] = density[e, 0]
+        h = mesh.element_length[:, None]
+        moments = np.array([[0.35, 0.15], [1 / 20, 1 / 30], [0.15, 0.35], [-1 / 30, -1 / 20]])
+        local = np.einsum("mk,ekc->emc", moments, density)   # H0, H1, H2, H3 moments
+        local[:, [0, 2]] *= h[:, None]
+        local[:, [1, 3]] *= h[:, None] ** 2
+        loads = np.zeros((mesh.n_nodes, 4))
+        start = np.arange(mesh.n_elements)
+        np.add.at(loads, start, local[:, :2].reshape(-1, 4))
+        np.add.at(loads, (start + 1) % mesh.n_nodes, local[:, 2:].reshape(-1, 4))
+        loads[point] += rng.normal(size=(len(point), 4))       # point forces and moments
+        np.testing.assert_allclose(load_density(mesh, loads, point), density, atol=1e-9)
+
+
+def test_nodal_slopes_are_exact_for_parabolas_and_do_not_average_across_a_kink():
+    """ENO stencils: a parabola's slopes exactly at every node (the ends of an open belt
+    included); a kink between two nodes leaves each neighbour's slope that of its own side."""
+    rng = np.random.default_rng(4)
+    x = np.sort(np.concatenate(([0.0, 1.0], rng.uniform(0.0, 1.0, 14))))
+    mesh = BeltMesh(x)
+    np.testing.assert_allclose(nodal_slopes(mesh, 2 * x**2 - x + 3), 4 * x - 1, atol=1e-9)
+    kink = 0.5 * (x[7] + x[8])
+    slopes = nodal_slopes(mesh, np.abs(x - kink) + x**2)
+    np.testing.assert_allclose(slopes[[7, 8]], [2 * x[7] - 1, 2 * x[8] + 1], atol=1e-9)
+    loop = np.sort(np.concatenate([rng.uniform(a, a + 0.2, 4) for a in (0.03, 0.28, 0.53, 0.78)]))
+    closed = BeltMesh(loop, closed=True, length=1.0)
+    phase = np.mod(loop - 0.25, 1.0) - 0.5                   # a triangle wave, kinks at 1/4, 3/4
+    np.testing.assert_allclose(nodal_slopes(closed, np.abs(phase)), np.sign(phase), atol=1e-9)
 
 
 # ---- effectivity ------------------------------------------------------------------------------
@@ -142,14 +199,38 @@ def test_effectivity_tip_load(n, fix):
     {"contact_size": 0.02, "span_size": 0.04, "grading": 1.5},  # 51
     {"contact_size": 0.007, "span_size": 0.07, "grading": 1.5},  # 115
     {"contact_size": 0.0025, "span_size": 0.1},                 # 272: sizes jump 40x
+    {"contact_size": 0.0085, "span_size": 0.05, "grading": 2.0},  # 94
+    {"elements": 320},
+    {"contact_size": 0.0025, "span_size": 0.00625},             # 366
 ])
 def test_effectivity_belt_drive(mesh, reference, tmp_path):
-    """Stationary paper drive against 630 elements.  Measured: 1.05, 1.02, 1.04, 2.29, 0.91,
-    0.64, 1.00.  (Finer meshes are up to 4.5 (benchmarks/reports/adaptive.md): the floor
-    that the wraps' element size sets to the estimate where the friction reverses, see
-    skfem_belt/estimate.py.)"""
+    """Stationary paper drive (3 N m) against 630 elements.  Measured: 1.02, 1.02, 1.04, 2.24,
+    1.28, 0.80, 1.00, 2.32, 1.85, 1.88 (before the ENO slopes and the split of the loads by
+    their slope moments: up to 5.1 on the finer meshes, the friction reversal smeared).  The
+    meshes where it still leaves [1/3, 3] are in benchmarks/reports/adaptive.md."""
     result = run(drive_data(mesh), tmp_path, "run")
     effectivity = estimate(result.model, result.q).largest / true_error(result, reference)
+    assert 1 / 3 <= effectivity <= 3.0
+
+
+@pytest.fixture(scope="module")
+def light_reference(tmp_path_factory):
+    return drive_reference(tmp_path_factory.mktemp("adapt_light"), 1.0)
+
+
+@pytest.mark.parametrize("mesh", [
+    None,
+    {"contact_size": 0.0085, "span_size": 0.05, "grading": 2.0},  # 94
+    {"contact_size": 0.005, "span_size": 0.025},                # 158
+    {"contact_size": 0.0025, "span_size": 0.00625},             # 366
+])
+def test_effectivity_belt_drive_light_load(mesh, light_reference, tmp_path):
+    """The same drive loaded by 1 N m (the stick/slip zones elsewhere): measured 1.01, 2.10,
+    0.70, 2.32."""
+    data = drive_data(mesh)
+    data["pulley"][1]["load_torque"] = 1.0
+    result = run(data, tmp_path, "run")
+    effectivity = estimate(result.model, result.q).largest / true_error(result, light_reference)
     assert 1 / 3 <= effectivity <= 3.0
 
 
@@ -157,8 +238,9 @@ def test_effectivity_belt_drive(mesh, reference, tmp_path):
 
 def test_stationary_drive_adapts_to_the_tolerance(reference, tmp_path):
     """From the paper's 40 elements to below 1 %: levels in summary.json, meshes written with
-    their indicators, the true error below the tolerance too (measured: 40 -> 85 -> 79
-    elements, estimates 12.2 %, 1.85 %, 0.88 %; true error 0.92 %)."""
+    their indicators, the true error below the tolerance too (measured: 40 -> 73 -> 77 -> 79
+    -> 82 -> 82 -> 82 elements, estimates 11.9 %, 2.1 %, 1.35 %, 1.03 %, 1.06 %, 1.33 %,
+    0.76 %; true error 0.70 %)."""
     data = drive_data()
     data["mesh"]["adapt"] = {"tolerance": 0.01, "max_elements": 400}
     result = run(data, tmp_path, "adapt")
