@@ -71,6 +71,7 @@ STATIC = {"analysis": {"kind": "static"}}
 NEAR_CRITICAL = "critical speed"  # the warning of diagnostics.near_critical_speed
 PENETRATION = "inside a pulley"
 OVERSIZED = "time step too long"
+LANDING = "lands on pulley"       # the warning of landings.LandingWatch
 
 
 @dataclass
@@ -230,15 +231,24 @@ def same_tension(outcomes):
             f"max {peak:.5g} N (finer {peak_ref:.5g})")
 
 
+def max_difference(case, reference, column, until=None):
+    """max |case - reference| of a history column over the case's times (up to ``until``)."""
+    t = case.column("history", "t")
+    keep = t <= (until or t[-1])
+    value = np.interp(t[keep], reference.column("history", "t"),
+                      reference.column("history", column))
+    return float(np.max(np.abs(case.column("history", column)[keep] - value)))
+
+
+def warned(outcome, *phrases):
+    """Whether a warning of the run contains one of the phrases."""
+    return any(phrase in w for w in outcome.warnings for phrase in phrases)
+
+
 def same_as_reference(column, tolerance, until=None):
     """The case against its second variant (the reference), max |difference| over time."""
     def check(outcomes):
-        case, reference = outcomes
-        t = case.column("history", "t")
-        keep = t <= (until or t[-1])
-        value = np.interp(t[keep], reference.column("history", "t"),
-                          reference.column("history", column))
-        error = float(np.max(np.abs(case.column("history", column)[keep] - value)))
+        error = max_difference(*outcomes, column, until)
         return error <= tolerance, f"max |{column} - reference| = {error:.3g}"
     return check
 
@@ -261,10 +271,10 @@ def near_reference_omega(outcomes):
     t = main.column("history", "t")
     value = np.interp(t, reference["t"], reference["driven.omega"])
     error = float(np.max(np.abs(main.column("history", "driven.omega") - value)))
-    warned = any(OVERSIZED in w for w in main.warnings)
-    return (error <= OMEGA_TARGET or warned,
+    said = warned(main, OVERSIZED)
+    return (error <= OMEGA_TARGET or said,
             f"max |omega - reference| = {error:.3g} rad/s "
-            f"({'warned' if warned else 'no warning'}), time_error_max "
+            f"({'warned' if said else 'no warning'}), time_error_max "
             f"{main.summary.get('time_error_max', 'absent')}")
 
 
@@ -276,14 +286,23 @@ def falls_behind(outcomes):
 
 def lifts_off_and_lands(outcomes):
     """Contact points drop below half their start (lift-off) and come back above it (landing),
-    and the driven omega agrees with the refined run."""
-    case = outcomes[0]
+    and the driven omega is within the target of the converged run (the second variant), or
+    a warning says that the steps are too long (for the landing, or in general).  The third
+    variant, converged another way, shows that the reference is: the two agree within
+    a quarter of the target."""
+    case, reference, other = outcomes
     points = case.column("history", "contact_points")
     low = int(np.argmin(points))
     landed = points[low:].max()
-    holds, measured = same_as_reference("driven.omega", OMEGA_TARGET)(outcomes)
-    return (holds and points[low] < 0.5 * points[0] and landed >= 0.5 * points[0],
-            f"contact points {points[0]:.0f} -> {points[low]:.0f} -> {landed:.0f}; {measured}")
+    error = max_difference(case, reference, "driven.omega")
+    spread = max_difference(other, reference, "driven.omega")
+    said = warned(case, LANDING, OVERSIZED)
+    return ((error <= OMEGA_TARGET or said) and spread <= OMEGA_TARGET / 4
+            and points[low] < 0.5 * points[0] and landed >= 0.5 * points[0],
+            f"contact points {points[0]:.0f} -> {points[low]:.0f} -> {landed:.0f}; max "
+            f"|driven.omega - converged| = {error:.3g} rad/s "
+            f"({'warned' if said else 'no warning'}); the converged runs differ by "
+            f"{spread:.2g} rad/s")
 
 
 def steady_long_run(outcomes):
@@ -390,11 +409,19 @@ def cases():
              [{"contact.mu": 0.3, "pulley.driven.load_torque":
                {"times": [0.05, 0.6], "values": [0.0, 10.0]}}], falls_behind,
              "above the capstan limit the driven pulley must fall behind the driver", ci=True),
+        # The driven pulley slips as it spins up (0.18-0.3 s), which amplifies the error of
+        # the landing at 0.14 s: against 1/32 of the step the driven omega of 1/4, 1/8 and
+        # 1/16 of it is 0.12, 0.12 and 0.04 rad/s off, time_tolerance = 1e-4 and 1e-5 0.012
+        # and 0.003 (measured 2026-12-15): the two converged runs are the references.
         Case("slack belt lifts off and lands", "slack belt", PAPER,
              [{"pulley.driver.shift": [0.005, 0.0], **short},
-              {"pulley.driver.shift": [0.005, 0.0], "analysis.dt": 6.25e-4, **short}],
-             lifts_off_and_lands, "refined: a quarter of the step, driven omega within 0.06 "
-             "rad/s; contact points drop below half and recover above it"),
+              {"pulley.driver.shift": [0.005, 0.0], "analysis.dt": 7.8125e-5,
+               "analysis.tolerance": 1e-9, **short},
+              {"pulley.driver.shift": [0.005, 0.0], "analysis.time_tolerance": 1e-5, **short}],
+             lifts_off_and_lands, "refined: a converged run (1/32 of the step, 0.078 ms, Newton "
+             "tolerance 1e-9; converged: time_tolerance = 1e-5 agrees within 0.015 rad/s); "
+             "right = driven omega within 0.06 rad/s of it or a warning (landing, time step "
+             "too long); contact points drop below half and recover above it"),
     ]
     penetration = SCENES / "initial_penetration.toml"
     out += [

@@ -14,16 +14,15 @@ contact region forms (or re-forms), where a region that spreads at its edges (a 
 taking its load: 180 -> 189 points) grows by a little of itself.
 
 On the slack belt of benchmarks/hard.py (the paper's drive with the driver shifted 5 mm
-towards the driven pulley: the belt lifts off by 0.03 s and lands at 0.05 s; 0.6 s) the
-landing's error is 3.7 % of the range at dt = 2.5 ms, 1.1 % at 1.25 ms and 0.15 % at
-0.625 ms.  The driven omega of these runs is 0.16, 0.14 and 0.11 rad/s off a run with
-0.156 ms steps (runs with time_tolerance = 1e-3 or 1e-4 are within 0.02 of it): the landing
-is not the only error of a slack belt, whose gross slip during the spin-up amplifies small
-differences, so the warning says a run is wrong, its silence does not prove it right.  The
-paper's drive,
-whose belt bounces at its start (68 -> 35 -> 62 contact points at 0.005-0.0075 s), has
-0.7 % over its 1 s run (it is right within 0.014 rad/s) and 1.1 % over a 0.1 s run, whose
-displacement's range is smaller (a warning of its start that does not spoil its omega).
+towards the driven pulley: the belt lifts off and lands again; 0.6 s) the warning comes at
+the landing.  Its driven omega at dt = 2.5 ms is 0.34 rad/s off the converged run (0.078 ms
+steps, which a run with time_tolerance = 1e-5 matches to 0.003 rad/s), and still 0.12 at
+0.625 ms: the landing is not the only error of a slack belt, whose gross slip during the
+spin-up amplifies small differences, so the warning says a run is wrong, its silence does not
+prove it right.  The paper's drive, whose belt bounces at its start (68 -> 35 -> 62 contact
+points at 0.005-0.0075 s), gives no warning over its 1 s run (it is right within 0.016
+rad/s) and one over runs of a few hundredths of a second, whose displacement's range is
+smaller (a warning of its start that does not spoil its omega).
 """
 import numpy as np
 

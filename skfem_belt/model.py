@@ -203,7 +203,7 @@ class BeltModel:
 
     def dof_names(self, indices):
         """What the unknowns ``indices`` (into the free DOFs) are: "node 12 rx" for the belt's
-        (``mesh.DOF_NAMES``), the term's own ``dof_names()`` for a term's, else "<term> DOF k"."""
+        (``mesh.DOF_NAMES``), the term's ``dof_names()`` for a term's ("pulley driven angle")."""
         rows, nodes = np.empty(self.n_belt, dtype=int), np.empty(self.n_belt, dtype=int)
         rows[self.mesh.nodal_dofs], nodes[self.mesh.nodal_dofs] = np.indices(
             self.mesh.nodal_dofs.shape)
@@ -213,9 +213,7 @@ class BeltModel:
                 names.append(f"node {nodes[dof]} {DOF_NAMES[rows[dof]]}")
                 continue
             term = next(t for t in self.terms if 0 <= dof - t.first_dof < t.n_dofs)
-            own = getattr(term, "dof_names", None)
-            k = dof - term.first_dof
-            names.append(own()[k] if own is not None else f"{term.name} DOF {k}")
+            names.append(term.dof_names()[dof - term.first_dof])
         return names
 
     @staticmethod

@@ -125,6 +125,10 @@ class Pulleys(Term):
     def index(self, name):
         return [p.name for p in self.pulleys].index(name)
 
+    def dof_names(self):
+        """"pulley <name> angle" for each free pulley, in the order of its DOFs."""
+        return [f"pulley {self.pulleys[k].name} angle" for k in self.free]
+
     # --- term protocol ---------------------------------------------------------------------
     def blocks(self, model):
         return [self.dofs()[None, :]] if self.n_dofs else []

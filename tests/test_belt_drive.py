@@ -641,16 +641,34 @@ def test_stationary_drive_with_the_vector_friction_law(stationary_vector, statio
     assert driven["omega"] > stationary.summary["pulleys"]["driven"]["omega"] + 5e-3
 
 
-def test_stationary_drive_that_does_not_settle_says_what_to_raise(tmp_path):
-    """One active-set pass does not settle the stick/slip branches of this drive (three do):
-    the run fails with a message naming the key to raise, and its summary is on disk."""
+def test_stationary_drive_that_one_pass_does_not_settle_is_reached_by_continuation(tmp_path):
+    """One active-set pass does not settle the stick/slip branches of this drive straight
+    (three do): the analysis reaches the same state through a softer contact penalty, raised
+    back to the scene's (``solvers.continuation``), and says so in summary.json."""
+    omegas = {}
+    for passes in (1, 3):
+        data = stationary_scene_data()
+        data["analysis"]["active_set_passes"] = passes
+        summary = sb.run(sb.Scene.from_dict(data), out=tmp_path / str(passes)).summary
+        omegas[passes] = summary["pulleys"]["driven"]["omega"]
+        assert summary["pulleys"]["driven"]["torque"] == pytest.approx(2.0, rel=1e-6)
+    assert summary.get("continuation") is None                 # three passes: straight
+    one = json.loads((tmp_path / "1" / "summary.json").read_text())
+    coefficient, values = next(iter(one["continuation"].items()))
+    assert values[-1] == data["contact"][coefficient] and values[0] < values[-1]
+    assert omegas[1] == pytest.approx(omegas[3], abs=1e-9)
+
+
+def test_failed_stationary_drive_reports_no_values_of_an_unsolved_state(tmp_path):
+    """A load above what friction transmits has no steady state: the run fails saying so, and
+    summary.json holds the static state it wrote, no pulley torques of an unsolved one."""
     data = stationary_scene_data()
-    data["analysis"]["active_set_passes"] = 1
+    data["contact"]["mu"] = 0.3
+    data["pulley"][1]["load_torque"] = 10.0
     with pytest.raises(sb.AnalysisFailed) as failure:
         sb.run(sb.Scene.from_dict(data), out=tmp_path)
-    assert "active_set_passes (this run: 1)" in str(failure.value)
+    assert "exceeds what friction transmits" in str(failure.value)
     summary = json.loads((tmp_path / "summary.json").read_text())
-    # the files hold the static state: no pulley torques of an unsolved state are reported
     assert summary["written_state"] == "the static state"
     assert "pulleys" not in summary and "gauge_force" not in summary
 

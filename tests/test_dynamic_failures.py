@@ -144,3 +144,21 @@ def test_a_saved_state_with_nan_is_refused_naming_the_dof(tmp_path):
         ("analysis.initial", "file"), ("analysis.initial_state", str(tmp_path / "nan.npz"))])
     with pytest.raises(sb.SceneError, match=r"initial_state = .*: NaN or Inf at node 5 ry$"):
         sb.run(started, out=tmp_path / "out")
+
+
+def test_a_nan_in_a_pulley_dof_is_named_by_the_pulley(tmp_path):
+    """The paper's drive, a saved state whose free pulley (driven) has a NaN angle: the
+    refusal names "pulley driven angle", not the term's DOF number."""
+    from skfem_belt.analyses.common import save_state
+    from skfem_belt.pulleys import Pulleys
+    paper = ROOT / "examples" / "paper_belt_drive_ale.toml"
+    model = sb.build_model(sb.load_scene(paper))
+    pulleys = model.term_of(Pulleys)
+    assert pulleys.dof_names() == ["pulley driven angle"]
+    q = model.prescribed()
+    q[pulleys.dofs()[0]] = np.nan
+    save_state(tmp_path / "nan.npz", q)
+    started = sb.load_scene(paper, overrides=[
+        ("analysis.initial", "file"), ("analysis.initial_state", str(tmp_path / "nan.npz"))])
+    with pytest.raises(sb.SceneError, match=r": NaN or Inf at pulley driven angle$"):
+        sb.run(started, out=tmp_path / "out")

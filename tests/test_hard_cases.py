@@ -16,27 +16,13 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 import hard  # noqa: E402
 
-STOPS_TODAY = {
-    "stiff contact c_c = 1e+09: stationary":
-        "no drift-free steady state (no convergence in 25 Newton iterations)",
-    "stiff contact c_c = 1e+10: stationary":
-        "its static start fails at load factor 0.31",
-    "load sweep 0-8 N m, vector, gravity": "vector law fails at 5 and 7 N m",
-    "load sweep 0-8 N m, vector, no gravity": "vector law fails at 2 N m",
-}
+STOPS_TODAY = {}
 
 WRONG_TODAY = {
     "near-critical 0.95 c: dynamic":
         "issue 9: the span sags under its weight, which raises its tension, so 0.95 of the "
         "straight string's critical speed is under 0.95 of the sagged span's and the "
         "near-critical warning (diagnostics.NEAR_CRITICAL = 0.95) stays silent",
-    "small idler r = 0.03 m, 3 pulleys: static":
-        "issue 9: the static equilibrium depends on the load path (10 load steps: mean axial "
-        "force 51.81 N, a 97.5 N peak and 3 contact points on the idler; 40 steps: 52.76 N) "
-        "and no warning says so",
-    "small idler r = 0.03 m, 3 pulleys: stationary":
-        "issue 9: the zero-drift Newton does not converge with two free pulleys (no "
-        "convergence in 25 Newton iterations)",
 }
 
 CI_CASES = [case for case in hard.CASES if case.ci]

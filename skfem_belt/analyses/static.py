@@ -1,44 +1,61 @@
-"""Static analysis: Newton with load stepping, optionally tracking the tangent's stability."""
+"""Static analysis: Newton with load stepping, optionally tracking the tangent's stability.
+
+The load path is solved again with shorter steps where a step jumps (``solvers.load_path``),
+and a contact penalty too stiff for the load stepping is reached by continuation from a softer
+one (``solvers.continuation``).
+"""
+import numpy as np
+
 from .. import diagnostics
 from ..adapt import AdaptSettings, adapt, transfer
+from ..contact import RollContact
+from ..solvers.continuation import stiffen
+from ..solvers.load_path import resolved_static
 from ..solvers.newton import SolverError, newton
 from ..solvers.stability import locate_crossing, lowest_eigenvalue
-from ..solvers.statics import solve_static
-from .common import Clock, Result, finish, newton_settings, warn, write_state
+from ..solvers.statics import NonFiniteLoadStep, solve_static
+from .common import (Clock, Result, finish, newton_settings, non_finite_message, warn,
+                     write_state)
 
 
 def run_static(scene, model, out=None, progress=None):
     analysis = scene["analysis"]
     clock = Clock()
     settings = newton_settings(analysis)
-    eigenvalues = []
-
-    def monitor(load, q):
-        eigenvalues.append((load, _tangent_eigenvalue(model, q, load)))
-
     failure, adapted = None, None
+    problem = StaticProblem(analysis["load_steps"], settings, progress)
+    notes = problem.notes
     if AdaptSettings.of(scene) is not None:
-        adapted = adapt(scene, model, StaticProblem(analysis["load_steps"], settings, progress),
-                        out, progress)
+        adapted = adapt(scene, model, problem, out, progress)
         model, path = adapted.model, adapted.solution
         failure = adapted.warning if adapted.failed else None
     if adapted is None or (analysis["stability"] and failure is None):
         # the stability is tracked along the whole load path on the final mesh
         try:
-            path = solve_static(model, analysis["load_steps"], settings=settings,
-                                progress=progress,
-                                on_step=monitor if analysis["stability"] else None)
+            path = static_equilibrium(model, analysis["load_steps"], settings, progress, notes)
+        except NonFiniteLoadStep as err:
+            path, failure = err.last, non_finite_message(
+                model, err.what, err.dofs, f"at load factor {err.load:.6g}", err.state,
+                err.conditions)
         except SolverError as err:
             path, failure = err.last, str(err)
     q = model.expand(path.final, path.load[-1])
     summary = {"kind": "static", "warnings": [], "converged": failure is None,
                "wall_time_s": clock.elapsed,
                "newton_iterations": path.newton_iterations, "load_factor": path.load[-1],
-               "load_steps": len(path.load) - 1}
+               "load_steps": int(np.sum(np.diff(path.load) > 0.0))}
+    if notes.continuation:
+        summary["continuation"] = notes.continuation
     if failure:
         summary["error"] = failure
     if analysis["stability"]:
+        eigenvalues = [(load, _tangent_eigenvalue(model, state, load))
+                       for load, state in zip(path.load[1:], path.states[1:])]
         summary["stability"] = _stability(model, path, eigenvalues, settings)
+        notes.warnings += ([f"the stability is that of the load path at c_c = "
+                            f"{notes.continuation['c_c'][0]:g} (the stiffer penalty is reached "
+                            "at the full load only)"] if notes.continuation else [])
+    summary["warnings"] += warn(notes.warnings)
     if adapted is not None:
         summary["adapt"] = adapted.summary(AdaptSettings.of(scene))
         summary["warnings"] += warn([adapted.warning] if adapted.warning else [])
@@ -52,17 +69,73 @@ def run_static(scene, model, out=None, progress=None):
     return finish(out, result, failure)
 
 
+class StaticNotes:
+    """What ``static_equilibrium`` has to tell: warnings, and the coefficients of a contact
+    continuation ({name: values solved at})."""
+
+    def __init__(self):
+        self.warnings, self.continuation = [], {}
+
+
+def static_equilibrium(model, load_steps, settings, progress=None, notes=None):
+    """The equilibrium at the full load by load stepping (``resolved_static``: again with
+    shorter steps where a step jumps), from the reference configuration.  If that fails on a
+    model with roll contact, the load path is solved with a softer penalty and the penalty
+    raised back at the full load (``stiffen``); the returned ``LoadPath`` then ends with
+    the states of that continuation at load factor 1.  Raises ``SolverError`` (with the
+    direct attempt's partial path) if both fail."""
+    notes = StaticNotes() if notes is None else notes
+    try:
+        path, warning = resolved_static(model, load_steps, settings, progress)
+    except NonFiniteLoadStep:
+        raise                 # NaN or Inf: no softer contact penalty is tried
+    except SolverError as err:
+        contact = model.term_of(RollContact)
+        if contact is None:
+            raise
+        failure = err
+    else:
+        notes.warnings += [warning] if warning else []
+        return path
+
+    def solve():
+        return resolved_static(model, load_steps, settings, progress)
+
+    def resolve(state):
+        path, warning = state
+        problem = model.steady(model.conditions(load=1.0, speed=0.0))
+        result = newton(problem.equations, path.final, settings, model.dof_scale,
+                        model.force_scale, branches=problem.branches)
+        if not result.converged:
+            raise SolverError(result.reason)
+        path.append(1.0, result.x, result.iterations)
+        return path, warning
+
+    try:
+        (path, warning), values = stiffen(contact, "c_c", solve, resolve)
+    except SolverError:
+        raise failure from None
+    notes.warnings += [warning] if warning else []
+    notes.continuation["c_c"] = values
+    return path
+
+
 class StaticProblem:
     """Equilibrium at the full load as the ``adapt`` loop solves it: by load stepping on its
-    first mesh, in one step from the transferred equilibrium on the next."""
+    first mesh (``static_equilibrium``, which books its warnings into ``notes``), in one step
+    from the transferred equilibrium on the next."""
 
     def __init__(self, load_steps, settings, progress=None):
         self.load_steps, self.settings, self.progress = load_steps, settings, progress
+        self.notes = StaticNotes()
 
     def solve(self, model, start):
         try:
-            return solve_static(model, self.load_steps if start is None else 1, q0=start,
-                                settings=self.settings, progress=self.progress), None
+            if start is None:
+                return static_equilibrium(model, self.load_steps, self.settings,
+                                          self.progress, self.notes), None
+            return solve_static(model, 1, q0=start, settings=self.settings,
+                                progress=self.progress), None
         except SolverError as err:
             return err.last, str(err)
 

@@ -5,8 +5,13 @@ a critical speed.  A belt drive: static state, then straight to the steady state
 final speeds and loads (``_steady_drive``): free pulleys turn at the angular velocity their
 torque balance asks for, and the transport speed is the one at which nothing drifts through
 the mesh: v0 in summary.json is that speed, v0_prescribed the scene's.  The vector friction
-law (eq 49 as written) starts from the tangential law's steady state.
+law (eq 49 as written) starts from the tangential law's steady state.  A drive that does not
+converge so, below the load that friction transmits, is solved with a softer contact law and
+stiffened back (``solvers.continuation``; summary.json's "continuation" names the coefficient
+and its values).
 """
+from dataclasses import dataclass
+
 import numpy as np
 
 from .. import diagnostics
@@ -14,9 +19,10 @@ from ..adapt import AdaptSettings, adapt, transfer
 from ..contact import RollContact
 from ..postprocess import mean_axial_force
 from ..pulleys import Pulleys
+from ..solvers.continuation import stiffen
+from ..solvers.load_path import resolved_static
 from ..solvers.newton import SolverError, newton
 from ..solvers.stationary import CriticalSpeed, continue_in_speed, zero_drift_speed
-from ..solvers.statics import solve_static
 from ..scene import ANALYSIS
 from ..terms import GaugeSpring
 from .common import Clock, Result, finish, newton_settings, warn, write_state
@@ -35,24 +41,24 @@ def stationary_state(scene, model, v0, progress=None, start=None):
     ``start`` = (z, transport speed) of a nearby stationary state instead (a state
     transferred to a new mesh by ``adapt``), one solve at ``v0`` from there.
 
-    Returns (z, info dict, failure message or None).
+    Returns (z, info dict, failure message or None); info["warnings"] lists what the summary
+    should warn about.
     """
     analysis = scene["analysis"]
     settings = newton_settings(analysis)
-    info = {"newton_iterations": 0, "v0": v0}
+    info = {"newton_iterations": 0, "v0": v0, "warnings": []}
     if start is not None:
         return _from_start(scene, model, v0, start, settings, info)
+    if scene["pulley"]:
+        return _steady_drive(scene, model, v0, settings, info, progress)
     try:
-        static = solve_static(model, analysis["load_steps"], settings=settings, v0=0.0,
-                              progress=progress)
+        static, warning = resolved_static(model, analysis["load_steps"], settings, progress)
     except SolverError as err:
         path = err.last
         info["newton_iterations"] = path.newton_iterations
         return path.final, info, str(err)
     info["newton_iterations"] = static.newton_iterations
-    drive = scene["pulley"]
-    if drive:
-        return _steady_drive(scene, model, v0, static, settings, info)
+    info["warnings"] += [warning] if warning else []
     if v0 == 0.0:
         return static.final, info, None
     try:
@@ -74,7 +80,19 @@ def stationary_state(scene, model, v0, progress=None, start=None):
     return (path.final if path.states else static.final), info, failure
 
 
-def _steady_drive(scene, model, v0, static, settings, info):
+@dataclass
+class SteadyDrive:
+    """A solved steady state of a belt drive: the unknowns z, the drift-free transport speed,
+    the Newton iterations spent on it (static state included) and the static state's warning
+    (None if none)."""
+
+    z: np.ndarray
+    v0: float
+    newton_iterations: int
+    warning: str = None
+
+
+def _steady_drive(scene, model, v0, settings, info, progress):
     """The steady state of a belt drive of transport elements at its final speeds and loads.
 
     From the static state the bordered Newton solve of ``zero_drift_speed`` goes straight to
@@ -85,44 +103,95 @@ def _steady_drive(scene, model, v0, static, settings, info):
     solve finds: the end of a long dynamic run, see tests/test_belt_drive.py).  At full
     speed the load torques may be stepped up instead (``LOAD_STEPS``): the adhesion arcs
     renew at any load, so that path ends in the same state.
+
+    Where that fails with a steady state in reach (no gross slip), the contact law is
+    softened and stiffened back (``solvers.continuation.stiffen``): first the penalty c_c
+    (a stiff penalty's tiny basin), then the creep coefficient c_cT (the sharp Coulomb
+    saturation near the transmissible torque).  Neither changes the state reached: each step
+    of the continuation is a steady solve at full speed and load (with one active-set pass
+    the penalty's continuation ends in the state three passes reach straight, to 1e-12).
+    A steady state need not be a stable one: near the transmissible torque the tangential
+    law's may not be (tests/test_stationary_continuation.py), and nothing here checks it.
     """
     contact = model.term_of(RollContact)
     gauge = model.term_of(GaugeSpring)
+    load_steps = scene["analysis"]["load_steps"]
     if model.transport is None or gauge is None:
-        return static.final, info, ("a stationary belt drive needs transport elements "
-                                    "([transport]) on a closed belt held only by its pulleys")
-    passes = f"[analysis] active_set_passes (this run: {settings.max_passes})"
-    hint = None
-    vector = contact is not None and contact.vector_law
+        return model.initial(), info, ("a stationary belt drive needs transport elements "
+                                       "([transport]) on a closed belt held only by its pulleys")
+
+    def steady_from(static, warning):
+        v_steady, z, count = _drive_state(model, static.final, v0, gauge, contact, settings)
+        return SteadyDrive(z, v_steady, static.newton_iterations + count, warning)
+
+    def resolve(state):
+        v_steady, z, count = zero_drift_speed(model, state.z, v0, gauge, settings,
+                                              start=(state.z, state.v0))
+        return SteadyDrive(z, v_steady, state.newton_iterations + count, state.warning)
+
+    static = None
     try:
-        if vector:
-            hint = (" (from the tangential friction law's steady state as a start; more "
-                    f"{passes} may bring that start closer)")
-            try:
-                v_steady, z, count = _vector_law_state(model, static.final, v0, gauge, contact,
-                                                       settings, 1.0)
-            except SolverError:
-                if not _loaded(model):
-                    raise
-                count, previous = 0, None
-                for torque in LOAD_STEPS:
-                    v_steady, z, n = _vector_law_state(model, static.final, v0, gauge, contact,
-                                                       settings, torque, previous)
-                    count, previous = count + n, (z, v_steady)
-        else:
-            v_steady, z, count = zero_drift_speed(model, static.final, v0, gauge, settings)
+        static, warning = resolved_static(model, load_steps, settings, progress)
+        return _solved(steady_from(static, warning), v0, info)
     except SolverError as err:
+        failure = err
+    if static is not None:
         slipping = gross_slip(model, static.final, contact)
         if slipping:
             return static.final, info, slipping
-        if settings.max_passes >= DEFAULT_PASSES:
-            hint = ""                    # more passes than the default settle no further here
-        elif hint is None:
-            hint = f"; more {passes} may settle them" if "unsettled" in str(err) else ""
-        return static.final, info, f"stationary belt drive: {err}{hint}"
-    info["newton_iterations"] += count
-    info.update(v0=v_steady, v0_prescribed=v0, speed_factor=1.0)
-    return z, info, None
+    if contact is not None:
+        # the penalty for any failure, statics included; the creep coefficient once a static
+        # state exists (statics has no friction: that state serves every c_cT)
+        continuations = {"c_c": lambda: steady_from(*resolved_static(model, load_steps,
+                                                                     settings, progress))}
+        if static is not None:
+            continuations["c_cT"] = lambda: steady_from(static, warning)
+        for name, solve in continuations.items():
+            try:
+                state, values = stiffen(contact, name, solve, resolve)
+            except SolverError:
+                continue
+            info["continuation"] = {name: values}
+            return _solved(state, v0, info)
+    if static is None:
+        path = failure.last
+        info["newton_iterations"] = path.newton_iterations
+        return path.final, info, str(failure)
+    info["newton_iterations"] = static.newton_iterations
+    passes = f"[analysis] active_set_passes (this run: {settings.max_passes})"
+    if settings.max_passes >= DEFAULT_PASSES:
+        hint = ""                        # more passes than the default settle no further here
+    elif contact is not None and contact.vector_law:
+        hint = (" (from the tangential friction law's steady state as a start; more "
+                f"{passes} may bring that start closer)")
+    else:
+        hint = f"; more {passes} may settle them" if "unsettled" in str(failure) else ""
+    return static.final, info, f"stationary belt drive: {failure}{hint}"
+
+
+def _solved(state, v0, info):
+    info["newton_iterations"] += state.newton_iterations
+    info["warnings"] += [state.warning] if state.warning else []
+    info.update(v0=state.v0, v0_prescribed=v0, speed_factor=1.0)
+    return state.z, info, None
+
+
+def _drive_state(model, z_static, v0, gauge, contact, settings):
+    """(v0, z, Newton iterations) of the steady drive from the static state ``z_static``:
+    straight to full load, or else (the vector law, a loaded drive) in ``LOAD_STEPS``."""
+    if contact is None or not contact.vector_law:
+        return zero_drift_speed(model, z_static, v0, gauge, settings)
+    try:
+        return _vector_law_state(model, z_static, v0, gauge, contact, settings, 1.0)
+    except SolverError:
+        if not _loaded(model):
+            raise
+    count, previous = 0, None
+    for torque in LOAD_STEPS:
+        v_steady, z, n = _vector_law_state(model, z_static, v0, gauge, contact, settings,
+                                           torque, previous)
+        count, previous = count + n, (z, v_steady)
+    return v_steady, z, count
 
 
 LOAD_STEPS = (0.25, 0.5, 0.75, 1.0)   # fractions of the load torques, when straight fails
@@ -159,29 +228,44 @@ def gross_slip(model, z_static, contact):
 
     The capstan (Euler-Eytelwein) limit of a pulley wrapped by the angle theta: the tight and
     slack side tensions satisfy N_t / N_s <= exp(mu theta), with N_t + N_s = 2 N_0 (N_0 the
-    static pretension, the mean axial force of the spans), so the torque it transmits is at
-    most T_max = (r + H/2) 2 N_0 tanh(mu theta / 2).  An estimate (belt inertia, bending and
-    the penalty contact's compliance are left out); a load within 5 % of it may or may not
-    slip."""
+    static pretension, the mean axial force of the spans), so the tension difference it
+    transmits is at most 2 N_0 tanh(mu theta / 2).  A load torque T on a pulley of radius r
+    needs the difference T / (r + H/2) on every pulley that passes torque on (the driving
+    ones and the loaded ones; an idler passes none), so the first of them to slip is the one
+    of least wrap: on a drive of unequal pulleys, the small one.  An estimate (belt inertia,
+    bending and the penalty contact's compliance are left out); a load within 5 % of it may or
+    may not slip."""
     drive = model.term_of(Pulleys)
     if contact is None or drive is None or not model.regions:
         return None
     q = model.expand(model.split_stationary(z_static)[0])
     spans = [r for r in model.regions if r.kind == "span"]
-    pretension = float(np.mean([mean_axial_force(model, q, r.start, r.end) for r in spans]))
+    pretension = max(float(np.mean([mean_axial_force(model, q, r.start, r.end)
+                                    for r in spans])), 0.0)
     radius_offset = 0.5 * model.section.thickness
+    wraps = {}                          # pulley -> wrap angle, of those that pass torque on
     for k, pulley in enumerate(drive.pulleys):
+        if pulley.driven or pulley.load_torque is not None:
+            wrap = sum(r.end - r.start for r in model.regions
+                       if r.kind == "wrap" and r.pulley == k)
+            wraps[k] = wrap / (pulley.radius + radius_offset)
+    if not wraps:
+        return None
+    theta = min(wraps.values())
+    # pulleys of equal wrap (within 1 %) slip together: name a loaded one, the one that falls
+    # behind
+    weakest = min(wraps, key=lambda k: (wraps[k] > 1.01 * theta, drive.pulleys[k].driven))
+    difference = 2.0 * pretension * np.tanh(0.5 * contact.mu * theta)
+    for pulley in drive.pulleys:
         if pulley.load_torque is None:
             continue
-        wrap = sum(r.end - r.start for r in model.regions if r.kind == "wrap" and r.pulley == k)
-        theta = wrap / (pulley.radius + radius_offset)
-        limit = (pulley.radius + radius_offset) * 2.0 * max(pretension, 0.0) * np.tanh(
-            0.5 * contact.mu * theta)
+        limit = (pulley.radius + radius_offset) * difference
         load = abs(pulley.load_torque.final)
         if load > 0.95 * limit:
             return (f"the load torque {load:.3g} N m exceeds what friction transmits (about "
                     f"{limit:.3g} N m: mu = {contact.mu:g}, wrap {np.degrees(theta):.0f} deg, "
-                    f"pretension {pretension:.3g} N): the belt slips on {pulley.name}")
+                    f"pretension {pretension:.3g} N): the belt slips on "
+                    f"{drive.pulleys[weakest].name}")
     return None
 
 
@@ -261,6 +345,7 @@ def run_stationary(scene, model, out=None, progress=None):
     summary = {"kind": "stationary", "warnings": [], "converged": failure is None,
                "wall_time_s": clock.elapsed,
                "newton_iterations": info.pop("newton_iterations"), "v0_target": v0}
+    solve_warnings = info.pop("warnings")
     summary.update(info)
     if failure:
         summary["error"] = failure
@@ -281,7 +366,8 @@ def run_stationary(scene, model, out=None, progress=None):
         summary["adapt"] = adapted.summary(AdaptSettings.of(scene))
         summary["warnings"] += warn([adapted.warning] if adapted.warning else [])
     # a failed run's state is no stationary state: nothing to say about it
-    summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial()))
+    summary["warnings"] += warn(solve_warnings
+                                + diagnostics.at_start(model, model.expand(model.initial()))
                                 + ([] if failure else diagnostics.at_state(
                                     model, q_full, v_full, None, summary["v0"])))
     summary["scene"] = scene.data

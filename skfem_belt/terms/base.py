@@ -38,6 +38,7 @@ Its own DOFs, outputs and capabilities
     n_dofs, first_dof     DOFs the term brings (a free pulley's angle); the model appends them
                           after the belt's and sets first_dof before ``blocks`` and ``setup``
     initial_dofs()        their reference values
+    dof_names()           what each is, for messages (default "<name> DOF k")
     cyclic                True if nothing depends on the DOFs, only on their rates (pulley
                           angles): steady solves take the rates as unknowns in their place
     steady_only           True: only in steady evaluations (a gauge spring of a free loop)
@@ -189,6 +190,10 @@ class Term:
 
     def initial_dofs(self):
         return np.zeros(self.n_dofs)
+
+    def dof_names(self):
+        """What each of the term's own DOFs is, in order, for messages ("<name> DOF k")."""
+        return [f"{self.name} DOF {k}" for k in range(self.n_dofs)]
 
     def breakpoints(self):
         return set()
