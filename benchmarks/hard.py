@@ -82,7 +82,8 @@ class Case:
     variants: list                    # override dicts; [0] is the case, the rest references
     check: object                     # (outcomes) -> (holds, what was measured)
     known: str                        # how "right" is known
-    due: tuple = ()                   # substrings of warnings that must be given
+    due: object = ()                  # substrings of warnings that must be given, or a
+                                      # function of the outcomes that names them
     stop: str = None                  # the case has no answer: the stop message must say this
     may_stop: str = None              # a stop saying this is as acceptable as the answer
     undue: tuple = ()                 # substrings of warnings that would be false alarms
@@ -133,7 +134,8 @@ def verdict_of(case, outcomes):
         return "stopped", False, "; ".join(f"with {label(overrides)}: {message}"
                                            for overrides, message in failed)
     holds, measured = case.check(outcomes)
-    missing = [w for w in case.due if not any(w in given for given in main.warnings)]
+    due = case.due(outcomes) if callable(case.due) else case.due
+    missing = [w for w in due if not any(w in given for given in main.warnings)]
     if missing:
         measured += "; missing warning: " + ", ".join(f'"{w}"' for w in missing)
     false_alarms = [w for w in case.undue if any(w in given for given in main.warnings)]
@@ -174,6 +176,17 @@ def stays_stationary(outcomes):
     return (change <= 0.01 * abs(ry[0]),
             f"midspan ry {ry[0]:.4g} m at the start, changes by up to {change:.2g} m "
             f"({change / abs(ry[0]):.1%})")
+
+
+def near_critical_by_own_tension(v0):
+    """The near-critical warning is due where |v0| is at least 0.95 of the span's critical
+    speed sqrt(N / ((1 + eps) rhoA)) with N the run's own mean axial force (a sagging span
+    carries more than the straight string's EA eps, so its critical speed is higher)."""
+    def due(outcomes):
+        force = np.mean(outcomes[0].column("profile", "axial_force"))
+        critical = np.sqrt(force / ((1 + force / _SPAN["belt"]["EA"]) * _SPAN["belt"]["rhoA"]))
+        return (NEAR_CRITICAL,) if abs(v0) / critical >= 0.95 - 1e-9 else ()
+    return due
 
 
 def steady_drive(ratios, load=0.0):
@@ -369,7 +382,9 @@ def span_cases():
                    "analysis": {"kind": "dynamic", "initial": "stationary", "t_end": 1.0,
                                 "dt": 0.005, "tolerance": 1e-12}}],
                  stays_stationary, "the stationary state (g = 0.01 m/s^2) is an equilibrium: "
-                 "the run from it stays within 1 % of its sag", (NEAR_CRITICAL,),
+                 "the run from it stays within 1 % of its sag; the warning is due from 0.95 "
+                 "of the sagged span's critical speed (its own N)",
+                 near_critical_by_own_tension(v0),
                  undue=(OVERSIZED,), ci=True),
         ]
     return out

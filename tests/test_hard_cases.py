@@ -18,12 +18,7 @@ import hard  # noqa: E402
 
 STOPS_TODAY = {}
 
-WRONG_TODAY = {
-    "near-critical 0.95 c: dynamic":
-        "issue 9: the span sags under its weight, which raises its tension, so 0.95 of the "
-        "straight string's critical speed is under 0.95 of the sagged span's and the "
-        "near-critical warning (diagnostics.NEAR_CRITICAL = 0.95) stays silent",
-}
+WRONG_TODAY = {}
 
 CI_CASES = [case for case in hard.CASES if case.ci]
 
