@@ -232,14 +232,15 @@ def test_render_redoes_stills(tmp_path):
 
 
 def test_ctrl_c_in_a_static_solve_says_so_in_the_summary(tmp_path):
-    """A static solve (here the paper's drive on 10^4 elements, a few seconds) stopped by
-    SIGINT: exit 130, one line, summary.json with "interrupted": true and nothing else
-    pretending to be a result."""
+    """A static solve (here the paper's drive on 10^4 elements in 100 load steps, ten seconds
+    or so: in its 10 steps it may end before the signal) stopped by SIGINT: exit 130, one
+    line, summary.json with "interrupted": true and nothing else pretending to be a result."""
     out = tmp_path / "stopped"
     scene = ROOT / "tests" / "data" / "belt_drive_stationary.toml"
     process = subprocess.Popen(COMMAND + ["run", str(scene), "--out", str(out), "--quiet",
                                           "--set", 'analysis.kind="static"',
-                                          "--set", "mesh={elements = 10000}"],
+                                          "--set", "mesh={elements = 10000}",
+                                          "--set", "analysis.load_steps=100"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not (out / ".skfem-belt").exists():        # the solve starts after the folder
