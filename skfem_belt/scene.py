@@ -44,9 +44,10 @@ PATH = Table("path", "reference (undeformed, unstressed-length) centreline", {
                 "the first one", default="line",
                 choices=("line", "arc", "circle", "chain", "pulleys")),
     "stress_free": Key("string", "'straight': the stress-free belt is straight (reference "
-                       "curvature 0); 'path': the path itself is stress-free; 'released': the "
-                       "path is stress-free at first and its curvature is released to straight "
-                       "over release_times", default="straight",
+                       "curvature 0); 'path': the path itself is stress-free (as the mesh "
+                       "interpolates it: K0 is the curvature of the interpolated path); "
+                       "'released': the path is stress-free at first and its curvature is "
+                       "released to straight over release_times", default="straight",
                        choices=("straight", "path", "released")),
     "release_times": Key("numbers", "[t0, t1] of the release (stress_free = \"released\")",
                          unit="s", default=[0.0, 0.05], minimum=0.0),
