@@ -27,6 +27,13 @@ SMALL = ["--set", "mesh.elements=8", "--set", "analysis.load_steps=2"]     # a 1
 COMMAND = [str(Path(sys.executable).parent / "skfem-belt")]
 
 
+def interruptible():
+    """In the child before it starts: SIGINT as a terminal delivers it.  A test run started in
+    the background of a non-interactive shell (a CI script's ``&``) inherits SIGINT ignored,
+    and Python then installs no KeyboardInterrupt for it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def cli(*args, cwd=None, timeout=300):
     return subprocess.run(COMMAND + [str(a) for a in args], cwd=cwd, capture_output=True,
                           text=True, timeout=timeout)
@@ -145,7 +152,8 @@ def test_ctrl_c_stops_cleanly_and_resume_gives_the_uninterrupted_result(tmp_path
     args = ["--set", "analysis.t_end=0.2", "--set", "analysis.output_every=8", "--quiet"]
     out = tmp_path / "stopped"
     process = subprocess.Popen(COMMAND + ["run", str(DRIVE), "--out", str(out)] + args,
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=interruptible)
     history = out / "history.csv"
     deadline = time.monotonic() + 120
     while not (history.exists() and len(history.read_text().splitlines()) > 3):
@@ -241,7 +249,8 @@ def test_ctrl_c_in_a_static_solve_says_so_in_the_summary(tmp_path):
                                           "--set", 'analysis.kind="static"',
                                           "--set", "mesh={elements = 10000}",
                                           "--set", "analysis.load_steps=100"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               preexec_fn=interruptible)
     deadline = time.monotonic() + 120
     while not (out / ".skfem-belt").exists():        # the solve starts after the folder
         assert process.poll() is None and time.monotonic() < deadline, process.stderr.read()
