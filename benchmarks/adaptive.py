@@ -29,7 +29,10 @@ What it measures
 
 5. The contact quadrature (``[contact] points_per_element``, 2 as in the paper, and 4): the
    driven omega of the dynamic drive at dt = 2e-4 and of the stationary drive on meshes that
-   halve in size, the observed order from successive differences, and the cost.
+   halve in size, the observed order from successive differences, and the cost.  Then whether
+   the quadrature sets the fewest elements at 1 % (``quadrature_floor_study``): with 2, 3, 4
+   and 6 points, the reference, the oracle meshes and the adaptive loop, each with as many
+   points.
 
 Run:  python benchmarks/adaptive.py [--out DIR] [--quick] [--skip-quadrature | --only-quadrature]
 Writes DIR/adaptive.md, DIR/adaptive.png and DIR/adaptive.json (DIR defaults to
@@ -158,14 +161,20 @@ def stationary_meshes(quick):
     return unique
 
 
-def stationary_study(workdir, quick):
-    ref, failure, _, _ = timed_run(drive(REFERENCE), workdir)
+def reference_forces(workdir, torque=LOAD_TORQUE, contact=None):
+    """The reference run, the 20000 arc lengths the errors are taken at, N_ref there and the
+    largest |N_ref| (the scale of every relative error)."""
+    ref, failure, wall, _ = timed_run(drive(REFERENCE, contact=contact, torque=torque), workdir)
     assert failure is None, failure
     x = np.linspace(0.0, ref.model.mesh.length, 20001)[:-1]
     N_ref = ref.model.fields(ref.q, x)["axial_force"]
+    return ref, wall, x, N_ref, float(np.max(np.abs(N_ref)))
+
+
+def stationary_study(workdir, quick):
+    ref, _, x, N_ref, scale = reference_forces(workdir)
     p_ref = ref.model.term_fields(ref.q, x)["contact_pressure"]
     omega_ref = ref.summary["pulleys"]["driven"]["omega"]
-    scale = float(np.max(np.abs(N_ref)))
     rows = []
     for mesh in stationary_meshes(quick):
         result, failure, wall, _ = timed_run(drive(mesh), workdir)
@@ -221,23 +230,34 @@ def element_errors(result, x, N_ref):
     return out
 
 
-def oracle_study(workdir, x, N_ref, scale):
+def wrap_elements(result):
+    """The number of elements in contact with a pulley at their midpoint."""
+    mesh = result.model.mesh
+    middle = mesh.element_start + 0.5 * mesh.element_length
+    return int(np.sum(result.model.term_fields(result.q, middle)["contact_pressure"] > 0))
+
+
+def oracle_study(workdir, x, N_ref, scale, points_per_element=2, aim=None):
     """What an estimator cannot beat: meshes sized from the true element errors (against the
-    reference) by the adapt loop's own equidistribution, eta ~ h^ORDER aimed at SAFETY x 1 %,
-    coarsening freely, ORACLE_LEVELS levels from the best graded mesh."""
+    reference) by the adapt loop's own equidistribution, eta ~ h^ORDER aimed at ``aim`` x 1 %
+    (default the loop's SAFETY), coarsening freely, ORACLE_LEVELS levels from the best graded
+    mesh; ``points_per_element`` contact points on every mesh (N_ref should have as many, or a
+    converged number)."""
     from skfem_belt.adapt import MAX_COARSEN, MAX_REFINE, ORDER, SAFETY, equidistributed
+    aim = SAFETY if aim is None else aim
+    contact = {"points_per_element": points_per_element}
     rows = []
-    result, failure, wall, _ = timed_run(drive(ORACLE_START), workdir)
+    result, failure, wall, _ = timed_run(drive(ORACLE_START, contact=contact), workdir)
     for level in range(ORACLE_LEVELS):
         if failure:
             break
         mesh = result.model.mesh
         errors = element_errors(result, x, N_ref)
-        factor = np.clip((SAFETY * GOAL * scale / errors) ** (1 / ORDER), 1 / MAX_REFINE,
+        factor = np.clip((aim * GOAL * scale / errors) ** (1 / ORDER), 1 / MAX_REFINE,
                          MAX_COARSEN)
         nodes = equidistributed(mesh, mesh.element_length * factor)
-        result, failure, wall, _ = timed_run(drive({"nodes": [float(v) for v in nodes]}),
-                                             workdir)
+        result, failure, wall, _ = timed_run(drive({"nodes": [float(v) for v in nodes]},
+                                                   contact=contact), workdir)
         row = dict(label=f"oracle level {level + 1}", family="oracle", failure=failure,
                    elements=result.model.mesh.n_elements, wall=wall)
         if failure is None:
@@ -245,9 +265,11 @@ def oracle_study(workdir, x, N_ref, scale):
                                                  ["axial_force"] - N_ref)) / scale)
             row["estimate"] = estimate(result.model, result.q).largest / scale
             row["effectivity"] = row["estimate"] / row["N_error"]
+            row["wrap_elements"] = wrap_elements(result)
         rows.append(row)
         log(f"  oracle level {level + 1}: {row['elements']} elements"
-            + (f", N error {row['N_error']:.4f}" if failure is None else " FAILED"))
+            + (f" ({row['wrap_elements']} on the wraps), N error {row['N_error']:.4f}"
+               if failure is None else " FAILED"))
     return rows
 
 
@@ -261,11 +283,7 @@ SECOND_MESHES = (None, {"contact_size": 0.014, "span_size": 0.05, "grading": 1.5
 def second_load_study(workdir, quick):
     """Effectivity and the adaptive meshes on the drive loaded by SECOND_TORQUE instead of
     LOAD_TORQUE (the check that nothing is fitted to one case)."""
-    ref, failure, _, _ = timed_run(drive(REFERENCE, torque=SECOND_TORQUE), workdir)
-    assert failure is None, failure
-    x = np.linspace(0.0, ref.model.mesh.length, 20001)[:-1]
-    N_ref = ref.model.fields(ref.q, x)["axial_force"]
-    scale = float(np.max(np.abs(N_ref)))
+    ref, _, x, N_ref, scale = reference_forces(workdir, torque=SECOND_TORQUE)
     meshes = list(SECOND_MESHES[:3] if quick else SECOND_MESHES) + [
         {"file": "paper_ale_40.vtu", "adapt": {"tolerance": tol, "max_elements": 400}}
         for tol in ((0.02,) if quick else (0.02, 0.01, 0.005))]
@@ -469,6 +487,12 @@ def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrat
                             for r in oracle) + "; "
                 + (f"the fewest within 1 %: {min(r['elements'] for r in within)}"
                    if within else "none within 1 %") + ".", ""]
+    floor = (quadrature or {}).get("floor")
+    if floor:
+        out += ["With more contact points per element (section 4b) the fewest within 1 %, oracle / "
+                "adaptive: " + ", ".join(
+                    f"{p} points {fmt(floor['floors'][p])} / {fmt(floor['adaptive'][p])}"
+                    for p in floor["floors"]) + ".", ""]
     out += ["## 1. Stationary paper drive (12 rad/s, 3 N m, gravity)", "",
             f"Reference: {stationary['reference_elements']} elements, max N "
             f"{stationary['N_max']:.2f} N, max p {stationary['p_max']:.0f} Pa, omega_driven "
@@ -558,6 +582,9 @@ def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrat
                 f"{max(r['effectivity'] for r in statics['rows']):.2f})."]
     if quadrature:
         out += ["", "## 4. Contact quadrature: points per element", ""] + quadrature["lines"]
+        if "floor" in quadrature:
+            out += ["", "### 4b. Does the quadrature set the element count at 1 %?", ""]
+            out += quadrature["floor"]["lines"]
     path.write_text("\n".join(out) + "\n")
 
 
@@ -598,6 +625,8 @@ def main(argv=None):
         if not args.skip_quadrature:
             log("contact quadrature")
             quadrature = contact_quadrature_study(workdir, args.quick)
+            log("contact quadrature: elements at 1 %")
+            quadrature["floor"] = quadrature_floor_study(workdir, args.quick)
     finally:
         shutil.rmtree(workdir, ignore_errors=True)
     elapsed = time.perf_counter() - _T0 + earlier.get("elapsed", 0.0)
@@ -685,6 +714,104 @@ def contact_quadrature_study(workdir, quick):
     lines += ["", "Observed orders of the driven omega in the element size: "
               + ("; ".join(orders) if orders else "none (runs failed)") + "."]
     return dict(runs=runs, steady=steady, lines=lines)
+
+
+FLOOR_POINTS = (2, 3, 4, 6)
+FLOOR_AIMS = (None, 0.8)                # the oracle aimed at the loop's SAFETY x 1 %, and closer
+FLOOR_TOLERANCES = (0.03, 0.02, 0.015, 0.012, 0.01)
+FLOOR_REPEATS = 3                       # solves of one mesh per setting; the fastest is reported
+
+
+def fewest_within_goal(rows):
+    within = [r for r in rows if r["failure"] is None and r["N_error"] <= GOAL]
+    return min(within, key=lambda r: r["elements"]) if within else None
+
+
+def quadrature_floor_study(workdir, quick):
+    """Whether the contact quadrature sets the fewest elements that reach 1 % on the stationary
+    drive: per ``points_per_element``, the reference (630 elements) with as many points and its
+    distance to the others, the oracle meshes (``oracle_study``, aimed at each of FLOOR_AIMS),
+    the adaptive loop at FLOOR_TOLERANCES (true errors against that reference), and the cost of a
+    solve of the oracle's starting mesh (fastest of FLOOR_REPEATS) and of the reference."""
+    from skfem_belt.adapt import SAFETY
+    points_list = (2, 4) if quick else FLOOR_POINTS
+    tolerances = (0.02, 0.01) if quick else FLOOR_TOLERANCES
+    settings = {}
+    for points in points_list:
+        contact = {"points_per_element": points}
+        ref, ref_wall, x, N_ref, scale = reference_forces(workdir, contact=contact)
+        oracle = {aim: oracle_study(workdir, x, N_ref, scale, points, aim) for aim in FLOOR_AIMS}
+        adaptive = []
+        for tol in tolerances:
+            result, failure, wall, _ = timed_run(drive(
+                {"file": "paper_ale_40.vtu", "adapt": {"tolerance": tol, "max_elements": 400}},
+                contact=contact), workdir)
+            row = dict(tolerance=tol, elements=result.model.mesh.n_elements, wall=wall,
+                       failure=failure)
+            if failure is None:
+                row["N_error"] = float(np.max(np.abs(result.model.fields(result.q, x)
+                                                     ["axial_force"] - N_ref)) / scale)
+                row["wrap_elements"] = wrap_elements(result)
+            adaptive.append(row)
+        solves = [timed_run(drive(ORACLE_START, contact=contact), workdir)
+                  for _ in range(FLOOR_REPEATS)]
+        settings[points] = dict(
+            N_ref=N_ref, scale=scale, reference_wall=ref_wall,
+            reference_iterations=ref.summary.get("newton_iterations"),
+            omega_ref=ref.summary["pulleys"]["driven"]["omega"], oracle=oracle,
+            adaptive=adaptive, solve_wall=min(wall for _, _, wall, _ in solves),
+            solve_iterations=solves[0][0].summary.get("newton_iterations"))
+        best = {aim: fewest_within_goal(rows) for aim, rows in oracle.items()}
+        log(f"  {points} points: oracle " + ", ".join(
+            f"aim {aim}: {fmt(b and b['elements'])}" for aim, b in best.items())
+            + f"; adaptive {fmt((fewest_within_goal(adaptive) or {}).get('elements'))}")
+    most = max(points_list)
+    for points, st in settings.items():
+        st["reference_difference"] = {
+            other: float(np.max(np.abs(st["N_ref"] - settings[other]["N_ref"])) / st["scale"])
+            for other in (min(points_list), most) if other != points}
+    lines = [f"Per number of contact points: the 630-element reference with as many points; "
+             f"the oracle (`oracle_study`: the loop's sizing from the true element errors, "
+             f"{ORACLE_LEVELS} levels from the {ORACLE_START['contact_size']:g} / "
+             f"{ORACLE_START['span_size']:g} m, grading {ORACLE_START['grading']:g} mesh) aimed "
+             f"at {' and '.join(f'{aim or SAFETY:g}' for aim in FLOOR_AIMS)} x 1 % (the "
+             f"loop's SAFETY is {SAFETY:g}); the adaptive loop "
+             f"(`adapt` tolerances {', '.join(f'{t:g}' for t in tolerances)} from the "
+             "paper's 40 elements).  Errors are max |N_h - N_ref| / max |N_ref| against the "
+             "reference with the same points; wrap elements: in contact at their midpoint.  "
+             f"Solve: the fastest of {FLOOR_REPEATS} stationary solves of the oracle's "
+             "starting mesh (94 elements).", "",
+             "| points | reference: max dN to 2 / to most points | reference wall [s] | oracle "
+             "levels, elements (wrap) error % | oracle fewest at 1 % (wrap) | adaptive fewest "
+             "at 1 % (tolerance, wrap) | solve of 94 elements [s] | Newton iterations |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
+    for points, st in settings.items():
+        difference = " / ".join(fmt(st["reference_difference"].get(other), ".1e")
+                                for other in (min(points_list), most))
+        cells, fewest = [], []
+        for aim, rows in st["oracle"].items():
+            name = f"aim {aim or SAFETY:g}"
+            cells.append(f"{name}: " + ", ".join(
+                f"{r['elements']} ({r['wrap_elements']}) {100 * r['N_error']:.2f}"
+                if r["failure"] is None else f"{r['elements']} failed" for r in rows))
+            b = fewest_within_goal(rows)
+            fewest.append(f"{name}: " + (f"{b['elements']} ({b['wrap_elements']})" if b
+                                         else "none"))
+        a = fewest_within_goal(st["adaptive"])
+        lines.append(f"| {points} | {difference} | {st['reference_wall']:.2f} | "
+                     + "; ".join(cells) + " | " + "; ".join(fewest) + " | "
+                     + (f"{a['elements']} ({a['tolerance']:g}, {a['wrap_elements']})" if a
+                        else "none") + f" | {st['solve_wall']:.3f} | "
+                     f"{st['solve_iterations']} |")
+        st.pop("N_ref")
+    floors = {p: min((b["elements"] for b in (fewest_within_goal(r) for r in st["oracle"].values())
+                      if b), default=None) for p, st in settings.items()}
+    adaptive = {p: (fewest_within_goal(st["adaptive"]) or {}).get("elements")
+                for p, st in settings.items()}
+    lines += ["", "Fewest elements within 1 % per number of points, oracle (either aim): "
+              + ", ".join(f"{p}: {fmt(n)}" for p, n in floors.items()) + "; adaptive: "
+              + ", ".join(f"{p}: {fmt(n)}" for p, n in adaptive.items()) + "."]
+    return dict(settings=settings, floors=floors, adaptive=adaptive, lines=lines)
 
 
 if __name__ == "__main__":

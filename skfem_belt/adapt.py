@@ -26,7 +26,8 @@ sit on, and the scene's first node, are kept.
 
 What this costs against an ideal mesh (benchmarks/reports/adaptive.md): on the paper's drive
 the same equidistribution driven by the true element errors instead of the estimate reaches
-1 % with about 65 elements; the loop needs 70-80.  The margin of the coarsening is what keeps
+1 % with about 65 elements; the loop needs 70-80 (with [contact] points_per_element = 4:
+about 55 and 66; more points gain nothing further).  The margin of the coarsening is what keeps
 the levels monotone: coarsening to the goal itself (the field aiming at the goal from below
 too) gets 64 elements at 0.7 % for one tolerance, but for others swings between 55 and 70
 elements for all eight levels without settling, an element's error depending on its
