@@ -9,7 +9,7 @@ They add into the residual and into the data vector of the model's sparsity patt
 (``pattern.Pattern``; index nnz is a dump slot for entries of fixed DOFs), scaled by the
 Jacobian coefficient of their kind, so no Python runs per element.  Local element DOFs are
 ordered (function k, component c) -> 2 k + c.  The roll contact's loops are in
-``contact_kernels.py``.
+``contact_kernels.py``, the band solver's in ``solvers/band_kernels.py``.
 """
 import numpy as np
 from numba import njit

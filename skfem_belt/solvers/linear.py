@@ -3,21 +3,25 @@
 A belt's Jacobian couples each node with its neighbours only, so after a reverse
 Cuthill-McKee ordering it is a band a few nodes wide (a closed loop too); the few unknowns
 coupled to many others (a free pulley's angle) form a border.  Factorising the band with
-LAPACK (gbtrf) and the border by its Schur complement costs a fraction of a general sparse LU,
-whose ordering and symbolic analysis would be redone at every call.  Everything here is
-derived from the pattern alone; a pattern that is not narrow falls back to SuperLU.
+LAPACK (gbtrf) and the border by its Schur complement costs a fraction of a general sparse
+LU, whose ordering and symbolic analysis would be redone at every call.  Everything here is derived from the
+pattern alone; a pattern that is not narrow falls back to SuperLU.
 
 The matrix is equilibrated first, D J D y = D b with D = |diag J|^(-1/2), x = D y: the
 unknowns' units differ (positions, slopes, angles), and unscaled, gbtrf's partial pivoting
-swaps almost every row of a belt's Jacobian and its fill-in decays into subnormal numbers,
-which the floating-point unit handles some ten times slower (on 10,000 elements: 38,000
-row swaps and 32,000 subnormal factors, 2.5-4 times the time of a well-scaled band).
+swaps more rows of a belt's Jacobian and its fill-in decays into subnormal numbers, which
+the floating-point unit handles some ten times slower (on 10,000 elements, 40,000 rows:
+19,000 row swaps and 34,000 subnormal factors against 12,000 and 600 equilibrated, 2.5
+times the time).  The swaps that remain come from the belt's stiffness, not its units:
+scaling rows and columns separately to unit largest entries (Ruiz) leaves as many.
 """
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from .band_kernels import fill_band
 
 
 class SingularMatrix(RuntimeError):
@@ -41,7 +45,7 @@ class BandedBordered:
         keep = (local[rows] >= 0) & (local[indices] >= 0)
         graph = sp.csr_matrix((np.ones(keep.sum()), (local[rows[keep]], local[indices[keep]])),
                               shape=(inner.size, inner.size))
-        order = reverse_cuthill_mckee(graph, symmetric_mode=False)
+        order = _band_order(graph)
         position = np.empty(inner.size, dtype=np.int64)
         position[order] = np.arange(inner.size)
         band = np.full(n, -1)
@@ -57,18 +61,19 @@ class BandedBordered:
         border_index = np.full(n, -1)
         border_index[border] = np.arange(m)
         # where each stored entry goes: the band (LAPACK storage, column-major as gbtrf
-        # wants it, so that it factors in place), B, C or D
-        self._band = np.flatnonzero(in_band)
-        self._band_row, self._band_column = br[in_band], bc[in_band]
+        # wants it, so that it factors in place; in column order, to be written in one pass
+        # through memory), B, C or D
+        band_entries = np.flatnonzero(in_band)
+        by_column = np.lexsort((br[band_entries], bc[band_entries]))
+        self._band = band_entries[by_column]
+        self._band_row, self._band_column = br[self._band], bc[self._band]
         # the stored diagonal entries and whose they are (a row may have none: the v0 row of
         # a bordered zero-drift system)
         self._diagonal = np.flatnonzero(in_band & (rows == indices))
         self._diagonal_row = br[self._diagonal]
         self._border_diagonal = np.flatnonzero((br < 0) & (rows == indices))
         self._border_diagonal_row = border_index[rows[self._border_diagonal]]
-        width = 2 * self.kl + self.ku + 1
-        self._band_flat = (self.kl + self.ku + br[in_band] - bc[in_band]) + bc[in_band] * width
-        self._band_shape = (width, inner.size)
+        self._band_shape = (2 * self.kl + self.ku + 1, inner.size)
         right = (br >= 0) & (bc < 0)
         self._B = np.flatnonzero(right)
         self._B_flat = br[right] * m + border_index[indices[right]]
@@ -93,10 +98,10 @@ class _Factors:
         self.s = s = solver
         ni = s._band_shape[1]
         self.inner_scale = _equilibrating(ni, s._diagonal_row, data[s._diagonal])
-        ab = np.zeros(s._band_shape, order="F")
-        ab.ravel(order="F")[s._band_flat] = (data[s._band] * self.inner_scale[s._band_row]
-                                             * self.inner_scale[s._band_column])
-        self.lu, self.piv, info = dgbtrf(ab, s.kl, s.ku, overwrite_ab=True)
+        band = np.empty(s._band_shape, order="F")
+        fill_band(data, s._band, s._band_row, s._band_column, self.inner_scale, s.kl, s.ku,
+                  band)
+        self.lu, self.piv, info = dgbtrf(band, s.kl, s.ku, overwrite_ab=True)
         if info != 0:
             raise SingularMatrix(f"band factorisation failed (info {info})")
         if s.m:
@@ -133,16 +138,36 @@ class _Factors:
         if s.m:
             xb = self.schur_inverse @ (b[s.border] * self.border_scale
                                        - _product(self.C, y[s._C_columns]))
-            y = y - self.Z @ xb
+            y = y - _product(self.Z, xb)
             x[s.border] = xb * self.border_scale
         x[s.inner_order] = y * self.inner_scale
         return x
 
 
+def _band_order(graph):
+    """A reverse Cuthill-McKee ordering of the graph's unknowns in which unknowns of one
+    pattern (a node's coordinates) stay together in their given order: RCM of the graph of
+    these groups.  RCM alone reverses them too, slopes before positions, and in that order
+    gbtrf's partial pivoting swaps 2-5 times as many rows of a belt's Jacobian (on 10,000
+    elements 28,700 against 12,300 of 40,000 rows, on 1,000 elements 2,200 against 440 of
+    4,000), each swap widening the rank-one update of the rows below it."""
+    n = graph.shape[0]
+    pattern = (graph + graph.T + sp.eye(n, format="csr")).tocsr()
+    pattern.sort_indices()
+    groups = {}
+    group = np.array([groups.setdefault(pattern.indices[a:b].tobytes(), len(groups))
+                      for a, b in zip(pattern.indptr[:-1], pattern.indptr[1:])])
+    member = sp.csr_matrix((np.ones(n), (np.arange(n), group)), shape=(n, len(groups)))
+    quotient = (member.T @ pattern @ member).tocsr()
+    rank = np.empty(len(groups), dtype=np.int64)
+    rank[reverse_cuthill_mckee(quotient, symmetric_mode=True)] = np.arange(len(groups))
+    return np.lexsort((np.arange(n), rank[group]))
+
+
 def _product(C, x):
-    """C @ x for a few rows C, without BLAS: a multithreaded BLAS wakes its threads for a long
-    dot product, which on a loaded machine costs milliseconds (8 ms for 40,000 terms on two
-    shared cores, 1,000 times the arithmetic)."""
+    """C @ x for C of a few rows (C) or columns (Z), without BLAS: a multithreaded BLAS
+    wakes its threads for a long dot product, which on a loaded machine costs milliseconds
+    (8 ms for 40,000 terms on two shared cores, 1,000 times the arithmetic)."""
     return np.einsum("ij,j...->i...", C, x)
 
 
