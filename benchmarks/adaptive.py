@@ -181,18 +181,14 @@ def stationary_study(workdir, quick):
         row = dict(label=label(mesh), family=family(mesh), mesh=mesh, failure=failure,
                    elements=result.model.mesh.n_elements, wall=wall)
         if failure is None:
-            N = result.model.fields(result.q, x)["axial_force"]
-            est = estimate(result.model, result.q)
             row.update(
-                N_error=float(np.max(np.abs(N - N_ref)) / scale),
+                force_accuracy(result, x, N_ref, scale),
                 p_error=float(np.max(np.abs(result.model.term_fields(result.q, x)
                                             ["contact_pressure"] - p_ref))),
                 omega_error=abs(result.summary["pulleys"]["driven"]["omega"] - omega_ref),
-                estimate=est.largest / scale,
                 levels=[(lv["elements"], lv["estimate"])
                         for lv in result.summary.get("adapt", {}).get("levels", [])],
                 warning=result.summary.get("adapt", {}).get("warning"))
-            row["effectivity"] = row["estimate"] / row["N_error"]
         rows.append(row)
         log(f"  stationary {row['label']}: {row['elements']} elements, {wall:.2f} s, "
             + (f"N error {row['N_error']:.4f}, estimate {row['estimate']:.4f}"
@@ -218,6 +214,15 @@ def goal(rows):
 
 ORACLE_START = {"contact_size": 0.0085, "span_size": 0.05, "grading": 2.0}
 ORACLE_LEVELS = 6
+
+
+def force_accuracy(result, x, N_ref, scale):
+    """The axial force's true error max |N_h - N_ref| and the estimate of it, both over
+    ``scale`` (the largest force), and their ratio, the effectivity."""
+    N_error = float(np.max(np.abs(result.model.fields(result.q, x)["axial_force"] - N_ref))
+                    / scale)
+    estimated = estimate(result.model, result.q).largest / scale
+    return dict(N_error=N_error, estimate=estimated, effectivity=estimated / N_error)
 
 
 def element_errors(result, x, N_ref):
@@ -261,10 +266,7 @@ def oracle_study(workdir, x, N_ref, scale, points_per_element=2, aim=None):
         row = dict(label=f"oracle level {level + 1}", family="oracle", failure=failure,
                    elements=result.model.mesh.n_elements, wall=wall)
         if failure is None:
-            row["N_error"] = float(np.max(np.abs(result.model.fields(result.q, x)
-                                                 ["axial_force"] - N_ref)) / scale)
-            row["estimate"] = estimate(result.model, result.q).largest / scale
-            row["effectivity"] = row["estimate"] / row["N_error"]
+            row.update(force_accuracy(result, x, N_ref, scale))
             row["wrap_elements"] = wrap_elements(result)
         rows.append(row)
         log(f"  oracle level {level + 1}: {row['elements']} elements"
@@ -293,10 +295,7 @@ def second_load_study(workdir, quick):
         row = dict(label=label(mesh), family=family(mesh), failure=failure,
                    elements=result.model.mesh.n_elements, wall=wall)
         if failure is None:
-            row["N_error"] = float(np.max(np.abs(result.model.fields(result.q, x)
-                                                 ["axial_force"] - N_ref)) / scale)
-            row["estimate"] = estimate(result.model, result.q).largest / scale
-            row["effectivity"] = row["estimate"] / row["N_error"]
+            row.update(force_accuracy(result, x, N_ref, scale))
             row["levels"] = [(lv["elements"], lv["estimate"])
                              for lv in result.summary.get("adapt", {}).get("levels", [])]
         rows.append(row)
@@ -749,8 +748,7 @@ def quadrature_floor_study(workdir, quick):
             row = dict(tolerance=tol, elements=result.model.mesh.n_elements, wall=wall,
                        failure=failure)
             if failure is None:
-                row["N_error"] = float(np.max(np.abs(result.model.fields(result.q, x)
-                                                     ["axial_force"] - N_ref)) / scale)
+                row["N_error"] = force_accuracy(result, x, N_ref, scale)["N_error"]
                 row["wrap_elements"] = wrap_elements(result)
             adaptive.append(row)
         solves = [timed_run(drive(ORACLE_START, contact=contact), workdir)

@@ -43,6 +43,8 @@ import numpy as np  # noqa: E402
 from machine import commit  # noqa: E402
 from studies import log, read_columns, run_variants, table  # noqa: E402
 
+from skfem_belt.diagnostics import NEAR_CRITICAL as NEAR_CRITICAL_FRACTION  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 SCENES = HERE / "hard"
@@ -54,7 +56,14 @@ _SPAN = tomllib.loads((SCENES / "moving_span.toml").read_text())
 SPAN_LENGTH = _SPAN["path"]["end"][0] - _SPAN["path"]["start"][0]                 # m
 SPAN_EPS = _SPAN["support"][1]["displacement"][0] / SPAN_LENGTH
 SPAN_TENSION = _SPAN["belt"]["EA"] * SPAN_EPS                                    # N
-SPAN_CRITICAL = np.sqrt(SPAN_TENSION / ((1 + SPAN_EPS) * _SPAN["belt"]["rhoA"]))  # m/s
+
+
+def span_critical_speed(tension):
+    """sqrt(N / ((1 + eps) rhoA)) of the span at axial force N, eps = N / EA [m/s]."""
+    return np.sqrt(tension / ((1 + tension / _SPAN["belt"]["EA"]) * _SPAN["belt"]["rhoA"]))
+
+
+SPAN_CRITICAL = span_critical_speed(SPAN_TENSION)                                 # m/s
 # The paper's belt and drive
 THICKNESS = 0.01                  # m
 DRIVER_OMEGA = 12.0               # rad/s at full speed
@@ -183,9 +192,8 @@ def near_critical_by_own_tension(v0):
     speed sqrt(N / ((1 + eps) rhoA)) with N the run's own mean axial force (a sagging span
     carries more than the straight string's EA eps, so its critical speed is higher)."""
     def due(outcomes):
-        force = np.mean(outcomes[0].column("profile", "axial_force"))
-        critical = np.sqrt(force / ((1 + force / _SPAN["belt"]["EA"]) * _SPAN["belt"]["rhoA"]))
-        return (NEAR_CRITICAL,) if abs(v0) / critical >= 0.95 - 1e-9 else ()
+        critical = span_critical_speed(np.mean(outcomes[0].column("profile", "axial_force")))
+        return (NEAR_CRITICAL,) if abs(v0) / critical >= NEAR_CRITICAL_FRACTION - 1e-9 else ()
     return due
 
 

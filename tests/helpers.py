@@ -123,3 +123,20 @@ class Oscillators:
             return R, None
         cK, cC, cM = coefficients
         return R, sp.diags(np.broadcast_to(cK * self.omega**2 + cM, q.shape)).tocsr()
+
+
+def scene_with_term(tmp_path, scene, source, **parameters):
+    """A copy of the TOML ``scene`` in tmp_path with a ``[[term]]`` "blows_up" whose forms
+    ``force`` and ``tangent`` are the Python ``source`` (written beside it), given
+    ``parameters``; returns the new scene's path."""
+    (tmp_path / "blows_up.py").write_text(source)
+    values = ", ".join(f"{key} = {value}" for key, value in parameters.items())
+    path = tmp_path / Path(scene).name
+    path.write_text(Path(scene).read_text() + f"""
+[[term]]
+name = "blows_up"
+force = "blows_up.py:force"
+tangent = "blows_up.py:tangent"
+parameters = {{ {values} }}
+""")
+    return path

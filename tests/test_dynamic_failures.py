@@ -20,6 +20,8 @@ import skfem_belt as sb
 from skfem_belt.solvers.dynamics import NonFiniteState, StepControl, integrate
 from skfem_belt.solvers.schemes import Scheme
 
+from helpers import scene_with_term
+
 ROOT = Path(__file__).resolve().parents[1]
 SPAN = ROOT / "benchmarks" / "hard" / "moving_span.toml"      # 40 elements of 0.025 m
 COMMAND = [str(Path(sys.executable).parent / "skfem-belt")]
@@ -45,16 +47,7 @@ def tangent(u, v, w):
 def scene(tmp_path, t_bad, x_bad=0.5125):
     """The moving span with the term blows_up (run it with ``SETTINGS``: v0 = 1 m/s, 0.05 s
     in steps of 5 ms)."""
-    (tmp_path / "blows_up.py").write_text(TERM)
-    path = tmp_path / "span.toml"
-    path.write_text(SPAN.read_text() + f"""
-[[term]]
-name = "blows_up"
-force = "blows_up.py:force"
-tangent = "blows_up.py:tangent"
-parameters = {{ t_bad = {t_bad}, x_bad = {x_bad} }}
-""")
-    return path
+    return scene_with_term(tmp_path, SPAN, TERM, t_bad=t_bad, x_bad=x_bad)
 
 
 SETTINGS = {"transport.v0": 1.0, "analysis.kind": "dynamic", "analysis.t_end": 0.05,

@@ -15,6 +15,7 @@ import skfem_belt as sb
 from skfem_belt.analyses.common import non_finite_message
 from skfem_belt.solvers.statics import NonFiniteLoadStep, solve_static
 
+from helpers import scene_with_term
 from test_dynamic_failures import SPAN
 
 TERM = '''
@@ -38,15 +39,7 @@ SETTINGS = [("analysis.kind", "static"), ("analysis.load_steps", 10)]
 
 
 def scene(tmp_path, u_bad=2.7e-4, x_bad=0.5125):
-    (tmp_path / "blows_up.py").write_text(TERM)
-    path = tmp_path / "span.toml"
-    path.write_text(SPAN.read_text() + f"""
-[[term]]
-name = "blows_up"
-force = "blows_up.py:force"
-tangent = "blows_up.py:tangent"
-parameters = {{ u_bad = {u_bad}, x_bad = {x_bad} }}
-""")
+    path = scene_with_term(tmp_path, SPAN, TERM, u_bad=u_bad, x_bad=x_bad)
     return sb.load_scene(path, overrides=SETTINGS)
 
 

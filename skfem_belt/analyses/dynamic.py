@@ -1,5 +1,4 @@
 """Dynamic analysis: Newton-Newmark (generalised-alpha family) time stepping with output."""
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -15,9 +14,10 @@ from ..output import CsvAppender, PvdSeries, scene_parts, write_parts
 from ..plots import plot_profile, plot_pulleys, scene_pulleys
 from ..render import render_run_picture
 from ..schema import Problems, SceneError
-from ..solvers.dynamics import NonFiniteState, Stats, StepControl, TimeErrorControl, integrate
+from ..solvers.dynamics import (NonFiniteState, Stats, Step, StepControl, TimeErrorControl,
+                               integrate)
 from ..solvers.history import HistoryObserver
-from ..solvers.newton import SolverError
+from ..solvers.newton import SolverError, Work
 from ..solvers.oversized_steps import POSITION, RATE, OversizedSteps
 from ..solvers.schemes import Scheme
 from ..solvers.statics import solve_static
@@ -208,8 +208,9 @@ class Recorder:
         return out
 
     def resume(self, state):
-        """Continue the files of a run stopped at ``state`` (a ``Restart``): history rows and
-        frames after it (written after the state was saved) are dropped."""
+        """Continue the files of a run stopped at ``state`` (the ``Step`` saved in its
+        state.npz): history rows and frames after it (written after it was saved) are
+        dropped."""
         self.offset, self.steps, self.iterations = state.index, state.index, state.iterations
         self.series = PvdSeries.resume(self.out / "belt.pvd", until=state.t)
         columns, rows = _read_history(self.out / "history.csv", until=state.t)
@@ -395,22 +396,6 @@ class _Stopped(Exception):
         self.step = step
 
 
-@dataclass
-class Restart:
-    """A saved state a stopped run resumes from (free DOFs), recorded like a step."""
-
-    t: float
-    q: np.ndarray
-    v: np.ndarray
-    a: np.ndarray
-    h: float
-    index: int
-    iterations: int = 0
-    active: np.ndarray = None           # the branches of its contact law
-    control: dict = None                # the step-size controller's state (``Step.control``)
-    time_error: float = 0.0
-
-
 def _load_restart(path, model):
     q, v = load_state(path, model)
     with np.load(path) as data:
@@ -419,9 +404,10 @@ def _load_restart(path, model):
                                     "(nothing to resume)")
         control = {key[len("control_"):]: data[key].item() for key in data.files
                    if key.startswith("control_")}
-        return Restart(float(data["t"]), q, v, data["a"][model.free], float(data["h"]),
-                       int(data["index"]), int(data["iterations"]),
-                       data["active"] if "active" in data else None, control or None)
+        return Step(float(data["t"]), q, v, data["a"][model.free], float(data["h"]),
+                    int(data["index"]), Work(iterations=int(data["iterations"])),
+                    active=data["active"] if "active" in data else None,
+                    control=control or None)
 
 
 def _read_history(path, until):
