@@ -3,7 +3,8 @@ oversized steps.
 
 * On a linear oscillator (closed form: every step can be started from the exact motion) the
   estimate ``Step.error`` = (beta - 1/6) h^2 (a_{n+1} - a_n) is within a factor 3 of the true
-  local error, for the trapezoidal rule and generalised-alpha;
+  local error, for the trapezoidal rule and generalised-alpha, and backward Euler's (the step
+  after an impulsive kink) h^2 a_{n+1} / 2 too;
 * ``TimeErrorControl`` keeps every step's estimate under its tolerance and the true local
   errors near it, with steps that grow where the motion allows;
 * the paper's belt drive (0.2 s) warns of steps of 5, 10, 20 and 50 ms (driven-omega errors of
@@ -23,7 +24,7 @@ from skfem_belt.build import build_model
 from skfem_belt.solvers.dynamics import TIME_ERROR, StepControl, TimeErrorControl, integrate
 from skfem_belt.solvers.newton import SolverError
 from skfem_belt.solvers.oversized_steps import OversizedSteps
-from skfem_belt.solvers.schemes import Scheme
+from skfem_belt.solvers.schemes import BackwardEuler, Scheme
 
 from helpers import Oscillators
 
@@ -44,9 +45,12 @@ def one_step(scheme, t, h):
     return solution.error[0], solution.q[0] - exact(t + h)[0][0]
 
 
-@pytest.mark.parametrize("scheme", [Scheme.trapezoidal(), Scheme.generalized_alpha(0.8)],
-                         ids=["trapezoidal", "generalized_alpha"])
+@pytest.mark.parametrize("scheme", [Scheme.trapezoidal(), Scheme.generalized_alpha(0.8),
+                                    BackwardEuler()],
+                         ids=["trapezoidal", "generalized_alpha", "backward_euler"])
 def test_estimate_tracks_the_true_local_error_of_an_oscillator(scheme):
+    """Within a factor 3 (backward Euler's h^2 a_{n+1} / 2: measured 0.6-1.13 at every start
+    phase; the second-order schemes' away from the zeros of their leading term)."""
     h = 0.02
     # start phases away from the zeros of x''' = OMEGA^3 sin(OMEGA t), where the leading
     # term of the error vanishes and the next one takes over

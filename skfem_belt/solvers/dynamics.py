@@ -23,6 +23,7 @@ from typing import Protocol
 import numpy as np
 
 from .newton import NewtonResult, NewtonSettings, SolverError, Work, newton
+from .schemes import BackwardEuler
 
 NEWTON_FAILED = "newton"          # why an attempt was rejected: Newton did not converge,
 UNSETTLED = "unsettled"           # or the branches of a piecewise-smooth law did not settle,
@@ -262,7 +263,10 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
     """Integrate from t0 to t_end; calls ``observer(step)`` after each accepted ``Step``.
 
     ``control`` is a ``StepSizeController`` (``StepControl``).  ``stops`` are kinks of
-    prescribed functions: the steps land on them and the scheme's acceleration restarts there.
+    prescribed functions: the steps land on them and the scheme's acceleration restarts there
+    from the equations just after the kink; if the step after a kink fails, or its estimated
+    error is larger than the unknowns' scale (``Step.time_error`` > 1), it is taken again, and
+    until one stands, by backward Euler (``schemes.BackwardEuler``).
     ``save_at`` are further times to land on (outputs at fixed times), without a restart.
     Returns a ``Solution``.  Raises a ``SolverError`` whose ``last`` is the ``Solution`` up to
     the last accepted step if the step size would have to fall below ``control.dt_min``.
@@ -282,9 +286,11 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
     t, index = t0, 0
     h = control.first_step() if control_state is None else control.first_step(control_state)
     resumable = hasattr(control, "state")
-    factors = None                      # (step size, LU) kept for settings.reuse
+    factors = None                      # (scheme, step size, LU) kept for settings.reuse
     active = active0                    # branches of the last step (piecewise-smooth problems)
     kinks = set(s for s in stops if t0 < s < t_end)
+    after_kink = a0 is not None and any(abs(s - t0) <= 1e-12 * max(1.0, abs(t0)) for s in stops)
+    impulsive = False                   # the step after the kink is taken by backward Euler
     stops = sorted(kinks | set(s for s in save_at if t0 < s < t_end)) + [t_end]
     last = Step(t, q, v, a, 0.0, 0)
     reported = start
@@ -293,28 +299,28 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
         step = min(h, next_stop - t)
         if next_stop - (t + step) < 1e-3 * step:      # do not leave a sliver before a stop
             step = next_stop - t
-        lu = factors[1] if factors is not None and factors[0] == step else None
-        result = _step(problem, scheme, settings, q, v, a, t, step, lu, active)
-        stats.work += result.work
-        factors = (step, result.lu) if result.converged and result.lu is not None else None
         landed = step == next_stop - t
-        if not result.converged:
-            found = _not_finite_at_start(problem, scheme, q, v, a, t, step)
-            if found is not None:
-                stats.wall_time = time.perf_counter() - start
-                raise NonFiniteState(*found, index + 1, last=Solution.of(last, stats))
-            reason = NEWTON_FAILED
-        elif not result.settled:
-            # the branches of a piecewise-smooth law did not settle, so the state would break
-            # the law; a shorter step changes less at once
-            reason = UNSETTLED
-        else:
-            v_new, a_new = scheme.rates(result.x, q, v, a, step)
-            error = scheme.local_error(a_new, a, step)
-            candidate = Step(next_stop if landed else t + step, result.x, v_new, a_new, step,
-                             index + 1, result.work, result.updates, error,
-                             float(np.max(np.abs(error) / problem.dof_scale, initial=0.0)))
+        ends = next_stop if landed else t + step
+        taken = RESTART if impulsive else scheme
+        try:
+            result, factors, candidate, reason = _attempt(
+                problem, taken, settings, q, v, a, t, step, ends, index, factors, active, stats)
+        except NonFiniteState as err:
+            stats.wall_time = time.perf_counter() - start
+            err.last = Solution.of(last, stats)
+            raise
+        if not reason:
             reason = control.reason_to_reject(candidate)
+        if after_kink and not impulsive and (reason or candidate.time_error > 1.0):
+            # the acceleration just after a kink may be an impulse of microseconds (a
+            # prescribed velocity that jumps against a stiff damper such as sticking
+            # contact), which the scheme takes for the whole step: it failed, or its error
+            # estimate is above the scale of the unknowns themselves; the same step again by
+            # backward Euler, which does not use that acceleration
+            reason = reason or TIME_ERROR
+            stats.rejections[reason] = stats.rejections.get(reason, 0) + 1
+            impulsive = True
+            continue
         if reason:
             stats.rejections[reason] = stats.rejections.get(reason, 0) + 1
             h = control.reject(step, reason)
@@ -325,7 +331,8 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
                                   last=Solution.of(last, stats))
             continue
         active = candidate.active = result.active
-        if landed and next_stop in kinks:
+        after_kink, impulsive = landed and next_stop in kinks, False
+        if after_kink:
             # a prescribed function has a kink here: restart the scheme's acceleration from
             # the equations of motion just after it (the next piece's rates), or the old
             # piece's rate would cost an O(dt) error
@@ -354,6 +361,33 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
                      f"{last.iterations} Newton iterations, {reported - start:.1f} s wall")
     stats.wall_time = time.perf_counter() - start
     return Solution.of(last, stats)
+
+
+RESTART = BackwardEuler()
+
+
+def _attempt(problem, scheme, settings, q, v, a, t, h, ends, index, factors, active, stats):
+    """One try of the step from (q, v, a) at t to ``ends`` (= t + h, or the stop it lands on):
+    (the Newton result, the factors to keep for ``settings.reuse``, the ``Step`` or None, the
+    reason it failed or "").  Raises ``NonFiniteState`` if it failed where the step starts."""
+    lu = factors[2] if factors is not None and factors[:2] == (scheme, h) else None
+    result = _step(problem, scheme, settings, q, v, a, t, h, lu, active)
+    stats.work += result.work
+    kept = (scheme, h, result.lu) if result.converged and result.lu is not None else None
+    if not result.converged:
+        found = _not_finite_at_start(problem, scheme, q, v, a, t, h)
+        if found is not None:
+            raise NonFiniteState(*found, index + 1)
+        return result, kept, None, NEWTON_FAILED
+    if not result.settled:
+        # the branches of a piecewise-smooth law did not settle, so the state would break
+        # the law; a shorter step changes less at once
+        return result, kept, None, UNSETTLED
+    v_new, a_new = scheme.rates(result.x, q, v, a, h)
+    error = scheme.local_error(a_new, a, h)
+    step = Step(ends, result.x, v_new, a_new, h, index + 1, result.work, result.updates, error,
+                float(np.max(np.abs(error) / problem.dof_scale, initial=0.0)))
+    return result, kept, step, ""
 
 
 def _not_finite_at_start(problem, scheme, q, v, a, t, h):

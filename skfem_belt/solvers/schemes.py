@@ -16,6 +16,12 @@ series of the exact motion by (beta - 1/6) h^3 dq/dt^3 + O(h^4), and h (a_{n+1} 
 estimates h^2 dq/dt^3, so ``local_error`` = (beta - 1/6) h^2 (a_{n+1} - a_n): the difference
 of the corrector and the predictor q_n + h v_n + h^2 a_n / 2 times (beta - 1/6) / beta, at no
 cost beyond the step.
+
+``BackwardEuler`` takes the step after a kink of a prescribed function where the scheme's
+fails: it does not use the incoming acceleration, which at a kink is the impulsive one of the
+new piece (a prescribed velocity that jumps against a stiff damper, such as sticking contact,
+gives accelerations that last microseconds), and it is L-stable, so that transient is damped
+in one step.  First order: one such step costs no order of the run.
 """
 from dataclasses import dataclass
 
@@ -84,3 +90,31 @@ class Scheme:
         af, am = self.alpha_f, self.alpha_m
         return ((1.0 - af), (1.0 - af) * self.gamma / (self.beta * h),
                 (1.0 - am) / (self.beta * h * h))
+
+
+@dataclass(frozen=True)
+class BackwardEuler:
+    """v_{n+1} = v_n + h a_{n+1}, q_{n+1} = q_n + h v_{n+1}, R(q_{n+1}, v_{n+1}, a_{n+1},
+    t_{n+1}) = 0: first order, L-stable, independent of a_n (the interface of ``Scheme``).
+
+    Its local error in q is h^2 a / 2 + O(h^3): ``local_error`` is the difference from the
+    second-order q_n + h v_n + h^2 a_{n+1} / 2 of the same end acceleration, an embedded
+    estimate that does not trust a_n either."""
+
+    name: str = "backward_euler"
+
+    def predict(self, q, v, a, h):
+        return q + h * v
+
+    def rates(self, q_new, q, v, a, h):
+        v_new = (q_new - q) / h
+        return v_new, (v_new - v) / h
+
+    def local_error(self, a_new, a, h):
+        return 0.5 * h * h * a_new
+
+    def stage(self, q_new, v_new, a_new, q, v, a, t, h):
+        return q_new, v_new, a_new, t + h
+
+    def coefficients(self, h):
+        return 1.0, 1.0 / h, 1.0 / (h * h)
