@@ -12,6 +12,11 @@ Closed forms (reference coordinates, see tests/test_moving_stationary.py for the
   eigenvalue is positive (K has one negative eigenvalue: an odd count, which gyroscopic forces
   cannot stabilise).
 """
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -138,3 +143,17 @@ def test_beam_frequency_vanishes_at_critical_speed_then_diverges(tmp_path, fix, 
     assert summary["divergence"] is True
     assert summary["divergence_v0"] == pytest.approx(1.001 * vc, rel=1e-12)
     assert summary["flutter"] is False
+
+
+def test_modes_of_a_drive_with_friction_say_they_are_unverified(tmp_path):
+    """The paper's drive, steady in every dynamic run, has modes that grow (up to 11.5 1/s,
+    ``analyses.modes.unverified_friction``): the modes analysis says so in its warnings, run
+    as a user runs it."""
+    scene = Path(__file__).resolve().parents[1] / "examples" / "paper_belt_drive_ale.toml"
+    done = subprocess.run([sys.executable, "-m", "skfem_belt.cli", "run", str(scene), "--out",
+                           str(tmp_path), "--set", 'analysis={kind="modes", modes=8}'],
+                          capture_output=True, text=True)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert done.returncode == 0, done.stderr
+    assert any("friction contact" in w and "dynamic run" in w for w in summary["warnings"])
+    assert "friction contact" in done.stderr

@@ -2,6 +2,7 @@
 import numpy as np
 
 from .. import diagnostics
+from ..contact import RollContact
 from ..output import write_csv
 from ..plots import plot_modes
 from ..solvers.eigen import classify, quadratic_eigenvalues
@@ -18,6 +19,20 @@ def modes_at(model, z, v0, count):
     _, mats = model.evaluate(q, v, None, None, conditions, separate=True,
                              active=model.branches(q, v, None, None, conditions))
     return quadratic_eigenvalues(mats["K"], mats["C"], mats["M"], count)
+
+
+def unverified_friction(model):
+    """The warning for modes about a state with friction contact.  They are those of the
+    contact law linearised on its branches at the state, and points at the stick/slip switch
+    make that one-sided; on the paper's drive they grow by up to 11.5 1/s (all points
+    sticking: 2.0 1/s; and with c_cT = 1e6 or 1e8 instead of 1e7: 0 and 48 1/s) where its
+    dynamic runs stay steady for 60 s."""
+    contact = model.term_of(RollContact)
+    if contact is None or not contact.mu > 0.0:
+        return []
+    return ["the modes of a state with friction contact are those of the stick/slip law "
+            "linearised on its branches, which may show growth where the motion is stable "
+            "(not verified for drives): check a stability verdict with a dynamic run"]
 
 
 def run_modes(scene, model, out=None, progress=None):
@@ -73,7 +88,7 @@ def run_modes(scene, model, out=None, progress=None):
     if failure:
         summary["error"] = failure
     summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial()))
-                                + near_critical)
+                                + near_critical + unverified_friction(model))
     summary["scene"] = scene.data
     q_free, v_free = model.split_stationary(q)
     q_full = model.expand(q_free)
