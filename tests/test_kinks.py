@@ -8,8 +8,14 @@ it takes it for a whole step of 10 ms: the trapezoidal rule then gives x' = -1 m
 damper's mode mapped to -1, undamped), and its error estimate is 8.3 times the unknown's
 scale.  The loop takes that step again by backward Euler, L-stable and blind to the impulsive
 acceleration: x' = 1e-4 m/s after it, x within 1e-10 m of the closed form.  Steps that resolve
-the damper keep the scheme's own step.
+the damper keep the scheme's own step.  On the paper's drive (1,000 elements) the same happens
+where the driver's shift stops against the sticking belt.
 """
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
@@ -93,3 +99,30 @@ def test_backward_euler_is_first_order_and_blind_to_the_incoming_acceleration():
             q = q_new
         errors.append(abs(q[0] - np.cos(1.0)))
     assert 1.8 < errors[0] / errors[1] < 2.2
+
+
+def test_the_paper_drive_on_1000_elements_steps_through_the_shift_stop(tmp_path):
+    """The paper's drive on 1,000 elements, 0.06 s, run as a user runs it: the step after the
+    driver's shift stops (t = 0.05 s) is retried by backward Euler once (stats: one time-error
+    rejection), and no step's error estimate comes near the unknowns' scale (measured max
+    0.0057; before the retry the step was accepted with 277, and the steps after it fell to
+    1e-5 s: 88 steps against 51).  The driven omega agrees with the paper's 40-element mesh
+    within 0.0062 rad/s over the run (asserted 0.02)."""
+    scene = Path(__file__).resolve().parents[1] / "examples" / "paper_belt_drive_ale.toml"
+    short = ["--set", "analysis.t_end=0.06", "--set", "analysis.output_every=1000"]
+    histories = {}
+    for label, extra in (("fine", ["--set", "mesh={elements=1000}"]), ("paper", [])):
+        out = tmp_path / label
+        done = subprocess.run([sys.executable, "-m", "skfem_belt.cli", "run", str(scene),
+                               "--out", str(out)] + short + extra, capture_output=True, text=True)
+        assert done.returncode == 0, done.stderr
+        histories[label] = np.genfromtxt(out / "history.csv", delimiter=",", names=True)
+        if label == "fine":
+            summary = json.loads((out / "summary.json").read_text())
+    assert summary["stats"]["rejections"].get(TIME_ERROR) == 1
+    assert summary["time_error_max"] < 0.1
+    assert summary["steps"] < 70
+    fine, paper = histories["fine"], histories["paper"]
+    assert fine["t"][-1] == pytest.approx(0.06)
+    difference = fine["drivenomega"] - np.interp(fine["t"], paper["t"], paper["drivenomega"])
+    assert np.abs(difference).max() < 0.02
