@@ -9,7 +9,13 @@ from dataclasses import dataclass, field
 
 
 class SceneError(ValueError):
-    """A scene that cannot be run; the message names the key, the value and what is allowed."""
+    """A scene that cannot be run; the message names the key, the value and what is allowed.
+    One line: characters that are not printable (a key named with a control character) are
+    shown escaped."""
+
+    def __init__(self, message):
+        super().__init__("".join(c if c.isprintable() else c.encode("unicode_escape").decode()
+                                 for c in str(message)))
 
     @property
     def problems(self):

@@ -145,15 +145,29 @@ def test_beam_frequency_vanishes_at_critical_speed_then_diverges(tmp_path, fix, 
     assert summary["flutter"] is False
 
 
-def test_modes_of_a_drive_with_friction_say_they_are_unverified(tmp_path):
-    """The paper's drive, steady in every dynamic run, has modes that grow (up to 11.5 1/s,
-    ``analyses.modes.unverified_friction``): the modes analysis says so in its warnings, run
-    as a user runs it."""
+@pytest.mark.parametrize("friction, mu, load, stability", [
+    ("vector", 1.2, 0.0, "stable"), ("tangential", 0.3, 3.5, "flutter")],
+    ids=["paper drive", "tangential law near its limit"])
+def test_modes_of_a_drive_agree_with_its_dynamic_runs(tmp_path, friction, mu, load, stability):
+    """Modes of a belt drive, run as a user runs them: about the drive's own steady state
+    (its drift-free transport speed, 1.25208 m/s on the paper drive, not the speed that
+    ``follow`` prescribes), with the contact law's own derivative.  The paper's drive is
+    stable, as every dynamic run of it (60 s in the hard cases); the tangential law at
+    mu = 0.3 and 3.5 N m flutters (0.8 1/s at 256 rad/s), and a dynamic run leaves that state
+    (11.85 -> 11.24 rad/s, issue 9's notes).  Linearised on the frozen branches of a Newton
+    pass instead (a slip that holds its direction, no damping from the slip velocity), the
+    paper drive had growth rates up to 14,040 1/s.  Either way the summary warns that the
+    law is linearised on one side of its switches."""
     scene = Path(__file__).resolve().parents[1] / "examples" / "paper_belt_drive_ale.toml"
     done = subprocess.run([sys.executable, "-m", "skfem_belt.cli", "run", str(scene), "--out",
-                           str(tmp_path), "--set", 'analysis={kind="modes", modes=8}'],
+                           str(tmp_path), "--set", 'analysis={kind="modes", modes=12}',
+                           "--set", f'contact.friction="{friction}"', "--set",
+                           f"contact.mu={mu}", "--set", f"pulley.driven.load_torque={load}"],
                           capture_output=True, text=True)
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert done.returncode == 0, done.stderr
+    assert [s["stability"] for s in summary["speeds"]] == [stability]
+    if friction == "vector":
+        assert summary["speeds"][0]["v0"] == pytest.approx(1.25208, abs=1e-5)
     assert any("friction contact" in w and "dynamic run" in w for w in summary["warnings"])
     assert "friction contact" in done.stderr
