@@ -151,10 +151,16 @@ def plot_results(out_dir):
     history.csv, modes.csv); returns the paths written."""
     out = Path(out_dir)
     summary = json.loads((out / "summary.json").read_text())
-    pulleys = scene_pulleys(summary.get("scene", {}))
+    return plot_files(out, summary.get("t") if summary.get("kind") == "dynamic" else None,
+                      scene_pulleys(summary.get("scene", {})))
+
+
+def plot_files(out, t=None, pulleys=()):
+    """The PNG plots of the result files in folder ``out`` (profile.csv at time t, history.csv
+    of the ``pulleys``, (name, centre) pairs, modes.csv); returns the paths written."""
+    out = Path(out)
     written = []
     if (out / "profile.csv").exists():
-        t = summary.get("t") if summary.get("kind") == "dynamic" else None
         plot_profile(out / "profile.png", read_csv(out / "profile.csv"), t, pulleys)
         written.append(out / "profile.png")
     if pulleys and (out / "history.csv").exists():

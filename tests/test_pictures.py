@@ -1,7 +1,10 @@
 """Pictures from the files of a result folder: matplotlib plots (``plot_results``) and pyvista
 stills and an animation rendered off screen (``render_results``): not blank, of the expected
-size and frame count; labels with units, readable ticks, growth only above round-off; and
-``import skfem_belt`` loads none of the plotting and mesh-I/O libraries."""
+size and frame count; labels with units, readable ticks, growth only above round-off; a run's
+pictures drawn by the ``pictures.Painter``'s helper process, or by the run where that fails;
+and ``import skfem_belt`` loads none of the plotting and mesh-I/O libraries."""
+import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -10,6 +13,7 @@ import numpy as np
 import pytest
 
 import skfem_belt as sb
+from skfem_belt import pictures
 from skfem_belt.output import label
 from skfem_belt.plots import (_wraps, display_range, plot_results, read_csv, scene_pulleys,
                               significant_growth)
@@ -41,6 +45,51 @@ def test_a_run_writes_its_pictures(drive):
     for name in ("profile.png", "omega.png", "belt.png"):
         assert not_blank(drive / name), name
     assert PIL.open(drive / "belt.png").size == SIZE
+
+
+PICTURES = ("profile.png", "omega.png", "belt.png")
+
+
+def repaint(drive, tmp_path, painter):
+    """The drive's result files in a new folder, drawn there by ``painter``."""
+    folder = tmp_path / "run"
+    shutil.copytree(drive, folder, ignore=shutil.ignore_patterns("*.png"))
+    summary = json.loads((folder / "summary.json").read_text())
+    painter.draw(folder, summary["t"], scene_pulleys(summary["scene"]))
+    return folder
+
+
+def test_the_painters_helper_draws_the_pictures(drive, tmp_path, monkeypatch):
+    """The helper process (started before the run: it imports the plotting libraries
+    meanwhile) draws all three pictures; the run itself draws none."""
+    def in_process(*args):
+        raise AssertionError("drawn in the run's process")
+
+    painter = pictures.Painter(command=[sys.executable, "-m", "skfem_belt.pictures"])
+    monkeypatch.setattr(pictures, "draw", in_process)
+    folder = repaint(drive, tmp_path, painter)
+    for name in PICTURES:
+        assert not_blank(folder / name), name
+        assert (PIL.open(folder / name).size == PIL.open(drive / name).size), name
+
+
+def test_the_painter_draws_itself_when_its_helper_fails(drive, tmp_path):
+    painter = pictures.Painter(command=[sys.executable, "-c", "import sys; sys.exit(3)"])
+    folder = repaint(drive, tmp_path, painter)
+    for name in PICTURES:
+        assert not_blank(folder / name), name
+
+
+def test_an_unused_helper_is_ended(tmp_path):
+    """A run that stops before its pictures (``close``) leaves no helper; one whose input
+    closes without a job ends by itself."""
+    painter = pictures.Painter(command=[sys.executable, "-m", "skfem_belt.pictures"])
+    helper = painter.helper
+    painter.close()
+    assert helper.poll() is not None
+    alone = subprocess.run([sys.executable, "-m", "skfem_belt.pictures"], input="",
+                           capture_output=True, text=True, timeout=60)
+    assert alone.returncode == 0 and not list(tmp_path.iterdir())
 
 
 def test_render_writes_stills_and_an_animation_from_the_files(drive):

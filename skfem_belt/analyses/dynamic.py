@@ -11,8 +11,8 @@ from ..pulleys import Pulleys
 from ..drift import ContactDriftWatch, DriftControl
 from ..landings import LandingWatch
 from ..output import CsvAppender, PvdSeries, scene_parts, write_parts
-from ..plots import plot_profile, plot_pulleys, scene_pulleys
-from ..render import render_run_picture
+from ..pictures import Painter
+from ..plots import scene_pulleys
 from ..schema import Problems, SceneError
 from ..solvers.dynamics import (NonFiniteState, Stats, Step, StepControl, TimeErrorControl,
                                integrate)
@@ -232,6 +232,14 @@ class Recorder:
 
 def run_dynamic(scene, model, out=None, progress=None, resume=False):
     """``resume``: continue from the state.npz in ``out`` of a run that was stopped."""
+    painter = Painter()                 # the plotting libraries import while the run computes
+    try:
+        return _run_dynamic(scene, model, out, progress, resume, painter)
+    finally:
+        painter.close()
+
+
+def _run_dynamic(scene, model, out, progress, resume, painter):
     analysis = scene["analysis"]
     clock = Clock()
     scheme = make_scheme(analysis)
@@ -337,7 +345,7 @@ def run_dynamic(scene, model, out=None, progress=None, resume=False):
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q_full, v_full, last.t,
                                  extra_columns=("speed",), restart=recorder.restart(last))
-    _pictures(out, scene, last.t, profile)
+    painter.draw(out, last.t, scene_pulleys(scene.data))
     result = Result("dynamic", failure is None, summary, model, q_full, v_full, nodes=nodes,
                     profile=profile, out=out, extra={"history": out / "history.csv"})
     return finish(out, result, failure)
@@ -366,16 +374,6 @@ def watched_groups(model):
     positions = model.pattern.reduced[model.mesh.nodal_dofs[:2].ravel()]
     groups[DISPLACEMENT] = (POSITION, positions[positions >= 0])
     return groups
-
-
-def _pictures(out, scene, t, profile):
-    """omega.png (pulleys), profile.png (along the belt) and belt.png (pyvista)."""
-    pulleys = scene_pulleys(scene.data)
-    names = [name for name, _ in pulleys]
-    if names and (out / "history.csv").exists():
-        plot_pulleys(out / "omega.png", out / "history.csv", names)
-    plot_profile(out / "profile.png", profile, t, pulleys)
-    render_run_picture(out, names)
 
 
 class _Start:

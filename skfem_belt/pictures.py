@@ -1,0 +1,104 @@
+"""The pictures of a dynamic run (omega.png, profile.png, belt.png), drawn by a helper process
+that imports the plotting libraries while the run computes.
+
+Importing matplotlib and pyvista takes about 0.8 s of the paper drive's 9 s command, and its
+time loop keeps one core busy.  So a run in a process that has not imported them starts a
+``Painter`` first: a helper process that imports them on the other core and waits; once the
+run has written its files, the helper draws from them, as ``skfem-belt plot`` would.  A
+process that has them already (a study running many scenes) draws in-process, and so does a
+run whose helper failed or is late: the pictures are drawn either way.
+
+The helper runs in a session of its own, so that Ctrl-C (which stops the run after its last
+step, pictures included) does not reach it; it ends when its input closes, so a run that is
+killed leaves no helper behind.
+"""
+import json
+import subprocess
+import sys
+
+DRAWING_TIME = 120.0    # s: a helper that has not drawn by then is killed (and the run draws)
+LIBRARIES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "pyvista",
+             "skfem_belt.plots", "skfem_belt.render")
+
+
+def draw(out, t, pulleys):
+    """The plots of the run's files in folder ``out`` (``plots.plot_files``: profile.png at
+    time t, omega.png of the ``pulleys``, (name, centre) pairs) and belt.png (pyvista)."""
+    from .plots import plot_files
+    from .render import render_run_picture
+    plot_files(out, t, pulleys)
+    render_run_picture(out, [name for name, _ in pulleys])
+
+
+class Painter:
+    """Draws a run's pictures (``draw``), by a helper process started now where that saves
+    the import of the plotting libraries; ``close`` ends a helper that was not used."""
+
+    def __init__(self, command=None):
+        self.helper = None
+        if command is None and all(name in sys.modules for name in LIBRARIES):
+            return
+        try:
+            self.helper = subprocess.Popen(
+                command or [sys.executable, "-m", "skfem_belt.pictures"],
+                stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                text=True, start_new_session=True)
+        except OSError:
+            self.helper = None
+
+    def draw(self, out, t, pulleys):
+        helper, self.helper = self.helper, None
+        if helper is not None:
+            job = {"out": str(out), "t": t,
+                   "pulleys": [[name, [float(c) for c in centre]] for name, centre in pulleys]}
+            try:
+                helper.communicate(json.dumps(job), timeout=DRAWING_TIME)
+                if helper.returncode == 0:
+                    return
+            except (subprocess.TimeoutExpired, OSError):
+                helper.kill()
+                helper.wait()
+        draw(out, t, pulleys)
+
+    def close(self):
+        helper, self.helper = self.helper, None
+        if helper is not None:
+            helper.kill()
+            helper.wait()
+
+
+def _warm_up():
+    """What the first picture of a process costs beyond the imports (fonts, the off-screen
+    OpenGL context): paid while the run computes."""
+    import io
+
+    import pyvista
+    from matplotlib.figure import Figure
+    figure = Figure(figsize=(2, 2))
+    axes = figure.subplots()
+    axes.plot([0.0, 1.0])
+    axes.set_xlabel("x [m]")
+    figure.savefig(io.BytesIO(), format="png")
+    plotter = pyvista.Plotter(off_screen=True, window_size=(32, 32))
+    plotter.add_mesh(pyvista.Sphere())
+    plotter.screenshot(None)
+    plotter.close()
+
+
+def _helper():
+    for name in LIBRARIES:
+        __import__(name)
+    try:
+        _warm_up()
+    except Exception:                    # no OpenGL here: belt.png will say so when drawn
+        pass
+    text = sys.stdin.read()
+    if not text:                          # the run ended without pictures
+        return 0
+    job = json.loads(text)
+    draw(job["out"], job["t"], [(name, centre) for name, centre in job["pulleys"]])
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(_helper())
