@@ -50,8 +50,9 @@ def run_modes(scene, model, out=None, progress=None):
     count = analysis["modes"]
     # the static state, then each speed's stationary state from the previous one; beyond a
     # critical speed the (unstable) stationary branch is followed: its modes show the instability
-    q, info, failure = stationary_state(scene, model, 0.0, progress)
     drive = bool(scene["pulley"])
+    q, info, failure = stationary_state(scene, model, target_speed(model) if drive else 0.0,
+                                        progress)
     if drive:
         # a drive's steady state sets its own transport speed (nothing drifts through the
         # mesh) at its driver's speed: the one state to linearise about, not a sweep in v0
