@@ -125,8 +125,9 @@ class Key:
             for v in value:
                 self._range(where, v)
         elif kind == "strings":
-            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
-                raise SceneError(f"{where} = {_fmt(value)}: must be a list of strings")
+            if (not isinstance(value, list) or not value
+                    or not all(isinstance(v, str) for v in value)):
+                raise SceneError(f"{where} = {_fmt(value)}: must be a non-empty list of strings")
             if self.choices:
                 bad = [v for v in value if v not in self.choices]
                 if bad:

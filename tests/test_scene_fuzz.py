@@ -4,7 +4,7 @@ import copy
 from pathlib import Path
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import skfem_belt as sb
@@ -60,8 +60,17 @@ def mutated_scene(draw):
     return name, data
 
 
+def mutation(name, change):
+    """A scene of BASE changed by ``change(data)``: a case the fuzzer once found."""
+    data = copy.deepcopy(BASE[name])
+    change(data)
+    return name, data
+
+
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(mutated_scene())
+@example(mutation("cantilever_tip_moment", lambda d: d["support"][0].update(fix=[])))
+@example(mutation("cantilever_tip_moment", lambda d: d["belt"].update({"\x1e\r": None})))
 def test_a_mutated_scene_builds_or_says_why_in_one_line(case):
     name, data = case
     try:
