@@ -13,6 +13,7 @@ from pathlib import Path
 from .analyses import AnalysisFailed, OutputFolderError, RunInterrupted, check, run
 from .analyses.common import check_output, is_previous_output, output_path
 from .beltpath import write_mesh
+from .pictures import Painter
 from .build import build_model
 from .plots import plot_results
 from .progress import CaseProgress, on_terminal, terminal_progress
@@ -141,13 +142,17 @@ def _error(message):
 
 def _run(args):
     scene = load_scene(args.scene, args.set)
+    # the pictures' libraries import in a helper process while the run computes
+    painter = Painter.with_helper() if scene["analysis"]["kind"] == "dynamic" else None
     progress = terminal_progress(args.quiet)
     try:
         result = run(scene, out=args.out, progress=progress, force=args.force,
-                     resume=args.resume)
+                     resume=args.resume, painter=painter)
     finally:
         if progress is not None:
             progress.close()
+        if painter is not None:
+            painter.close()
     summary = result.summary
     print(f"{summary['kind']} analysis converged in {summary['wall_time_s']:.3g} s "
           f"({summary['newton_iterations']} Newton iterations); results in {result.out}")

@@ -2,11 +2,12 @@
 that imports the plotting libraries while the run computes.
 
 Importing matplotlib and pyvista takes about 0.8 s of the paper drive's 9 s command, and its
-time loop keeps one core busy.  So a run in a process that has not imported them starts a
-``Painter`` first: a helper process that imports them on the other core and waits; once the
-run has written its files, the helper draws from them, as ``skfem-belt plot`` would.  A
-process that has them already (a study running many scenes) draws in-process, and so does a
-run whose helper failed or is late: the pictures are drawn either way.
+time loop keeps one core busy.  So ``skfem-belt run`` of a dynamic scene starts a
+helper process first (``Painter.with_helper``), which imports them on the other core, warms
+them up and waits; once the run has written its files, the helper draws from them, as
+``skfem-belt plot`` would.  A run from Python (``skfem_belt.run``, a study's many scenes in
+one process, which imports the libraries once) draws in its own process, and so does a run
+whose helper failed or is late: the pictures are drawn either way.
 
 The helper runs in a session of its own, so that Ctrl-C (which stops the run after its last
 step, pictures included) does not reach it; it ends when its input closes, so a run that is
@@ -31,20 +32,25 @@ def draw(out, t, pulleys):
 
 
 class Painter:
-    """Draws a run's pictures (``draw``), by a helper process started now where that saves
-    the import of the plotting libraries; ``close`` ends a helper that was not used."""
+    """Draws a run's pictures (``draw``): in this process, or by the helper process that
+    ``with_helper`` starts (a command that runs one scene: the process has no plotting
+    libraries yet and gains nothing from importing them itself); ``close`` ends a helper
+    that was not used."""
 
-    def __init__(self, command=None):
-        self.helper = None
+    def __init__(self, helper=None):
+        self.helper = helper
+
+    @classmethod
+    def with_helper(cls, command=None):
         if command is None and all(name in sys.modules for name in LIBRARIES):
-            return
+            return cls()
         try:
-            self.helper = subprocess.Popen(
+            return cls(subprocess.Popen(
                 command or [sys.executable, "-m", "skfem_belt.pictures"],
                 stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                text=True, start_new_session=True)
+                text=True, start_new_session=True))
         except OSError:
-            self.helper = None
+            return cls()
 
     def draw(self, out, t, pulleys):
         helper, self.helper = self.helper, None

@@ -48,6 +48,7 @@ def test_a_run_writes_its_pictures(drive):
 
 
 PICTURES = ("profile.png", "omega.png", "belt.png")
+HELPER = [sys.executable, "-m", "skfem_belt.pictures"]
 
 
 def repaint(drive, tmp_path, painter):
@@ -60,12 +61,12 @@ def repaint(drive, tmp_path, painter):
 
 
 def test_the_painters_helper_draws_the_pictures(drive, tmp_path, monkeypatch):
-    """The helper process (started before the run: it imports the plotting libraries
-    meanwhile) draws all three pictures; the run itself draws none."""
+    """The helper process (``skfem-belt run`` starts it before the run: it imports the
+    plotting libraries meanwhile) draws all three pictures; the run itself draws none."""
     def in_process(*args):
         raise AssertionError("drawn in the run's process")
 
-    painter = pictures.Painter(command=[sys.executable, "-m", "skfem_belt.pictures"])
+    painter = pictures.Painter.with_helper(command=HELPER)
     monkeypatch.setattr(pictures, "draw", in_process)
     folder = repaint(drive, tmp_path, painter)
     for name in PICTURES:
@@ -74,7 +75,7 @@ def test_the_painters_helper_draws_the_pictures(drive, tmp_path, monkeypatch):
 
 
 def test_the_painter_draws_itself_when_its_helper_fails(drive, tmp_path):
-    painter = pictures.Painter(command=[sys.executable, "-c", "import sys; sys.exit(3)"])
+    painter = pictures.Painter.with_helper(command=[sys.executable, "-c", "raise SystemExit(3)"])
     folder = repaint(drive, tmp_path, painter)
     for name in PICTURES:
         assert not_blank(folder / name), name
@@ -83,7 +84,7 @@ def test_the_painter_draws_itself_when_its_helper_fails(drive, tmp_path):
 def test_an_unused_helper_is_ended(tmp_path):
     """A run that stops before its pictures (``close``) leaves no helper; one whose input
     closes without a job ends by itself."""
-    painter = pictures.Painter(command=[sys.executable, "-m", "skfem_belt.pictures"])
+    painter = pictures.Painter.with_helper(command=HELPER)
     helper = painter.helper
     painter.close()
     assert helper.poll() is not None

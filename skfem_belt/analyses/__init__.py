@@ -29,15 +29,17 @@ def check(scene, model):
                          "(check the material and contact values)")
 
 
-def run(scene, out=None, progress=None, terms=(), force=False, resume=False, **model_options):
+def run(scene, out=None, progress=None, terms=(), force=False, resume=False, painter=None,
+        **model_options):
     """Run a scene (a ``Scene``) and write its outputs; returns a ``Result``.
 
     ``out`` (default: the scene's [output] dir) starts empty: a previous output there is
     cleared, a folder with other files is refused (``OutputFolderError``) unless ``force``;
     ``resume`` continues a dynamic run from the folder's state.npz instead.  ``terms`` are
     further model terms (``FormTerm``s, or any ``terms.base.Term``), added to those the scene
-    asks for.  Raises ``AnalysisFailed`` (with the partial result, already written) if the
-    solver stops, ``RunInterrupted`` (one of them) on Ctrl-C.
+    asks for.  ``painter`` draws a dynamic run's pictures (``pictures.Painter``; default: in
+    this process).  Raises ``AnalysisFailed`` (with the partial result, already written) if
+    the solver stops, ``RunInterrupted`` (one of them) on Ctrl-C.
     """
     kind = scene["analysis"]["kind"]
     if resume and kind not in RESUMABLE:
@@ -46,10 +48,8 @@ def run(scene, out=None, progress=None, terms=(), force=False, resume=False, **m
     check_output(path, force, resume)                # before the model is built: fail fast
     model = build_model(scene, terms, **model_options)
     path = prepare_output(path, force, resume)
-    if resume:
-        return ANALYSES[kind](scene, model, path, progress, resume=True)
     if kind in RESUMABLE:                 # stops cleanly after its current step by itself
-        return ANALYSES[kind](scene, model, path, progress)
+        return ANALYSES[kind](scene, model, path, progress, resume=resume, painter=painter)
     try:
         return ANALYSES[kind](scene, model, path, progress)
     except KeyboardInterrupt:

@@ -230,9 +230,10 @@ class Recorder:
             self.history_csv.close()
 
 
-def run_dynamic(scene, model, out=None, progress=None, resume=False):
-    """``resume``: continue from the state.npz in ``out`` of a run that was stopped."""
-    painter = Painter()                 # the plotting libraries import while the run computes
+def run_dynamic(scene, model, out=None, progress=None, resume=False, painter=None):
+    """``resume``: continue from the state.npz in ``out`` of a run that was stopped;
+    ``painter`` draws the pictures at the end (``pictures.Painter``; default: this process)."""
+    painter = Painter() if painter is None else painter
     try:
         return _run_dynamic(scene, model, out, progress, resume, painter)
     finally:
