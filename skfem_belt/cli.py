@@ -13,8 +13,8 @@ from pathlib import Path
 from .analyses import AnalysisFailed, OutputFolderError, RunInterrupted, check, run
 from .analyses.common import check_output, is_previous_output, output_path
 from .beltpath import write_mesh
-from .pictures import Painter
 from .build import build_model
+from .pictures import Painter
 from .plots import plot_results
 from .progress import CaseProgress, on_terminal, terminal_progress
 from .render import render_results

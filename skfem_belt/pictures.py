@@ -96,7 +96,7 @@ def _helper():
         __import__(name)
     try:
         _warm_up()
-    except Exception:                    # no OpenGL here: belt.png will say so when drawn
+    except Exception:                    # no OpenGL here: belt.png is skipped when drawn too
         pass
     text = sys.stdin.read()
     if not text:                          # the run ended without pictures

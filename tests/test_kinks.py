@@ -75,14 +75,15 @@ def test_an_impulsive_restart_is_taken_again_by_backward_euler(scheme):
 
 def test_a_resolved_restart_stands():
     """Steps of 0.1 us resolve the damper: the scheme's own step after the kink stands, and
-    the motion is the closed form to the scheme's second order."""
+    the motion is the closed form to the trapezoidal rule's error, (h / tau)^3 / 12 per step
+    (measured: x' within 3.1e-4 m/s, x within 3.1e-10 m over 30 steps; asserted 1e-3, 1e-9)."""
     h = 1e-7
     solution, steps = run(Scheme.trapezoidal(), h, t0=KINK - 1e-6, t_end=KINK + 3e-6)
     assert solution.stats.rejections == {}
     for s in steps:
         if s.t > KINK:
             exact = np.exp(-(s.t - KINK) / TAU)
-            assert abs(s.v[0] - exact) < 0.01 * (h / TAU) ** 2 * 10
+            assert abs(s.v[0] - exact) < 1e-3
             assert s.q[0] == pytest.approx(KINK + TAU * (1.0 - exact), abs=1e-9)
 
 

@@ -71,7 +71,7 @@ def test_the_painters_helper_draws_the_pictures(drive, tmp_path, monkeypatch):
     folder = repaint(drive, tmp_path, painter)
     for name in PICTURES:
         assert not_blank(folder / name), name
-        assert (PIL.open(folder / name).size == PIL.open(drive / name).size), name
+        assert PIL.open(folder / name).size == PIL.open(drive / name).size, name
 
 
 def test_the_painter_draws_itself_when_its_helper_fails(drive, tmp_path):

@@ -311,18 +311,17 @@ def integrate(problem, q0, v0, t0, t_end, scheme, control, settings=NewtonSettin
             raise
         if not reason:
             reason = control.reason_to_reject(candidate)
-        if after_kink and not impulsive and (reason or candidate.time_error > 1.0):
-            # the acceleration just after a kink may be an impulse of microseconds (a
-            # prescribed velocity that jumps against a stiff damper such as sticking
-            # contact), which the scheme takes for the whole step: it failed, or its error
-            # estimate is above the scale of the unknowns themselves; the same step again by
-            # backward Euler, which does not use that acceleration
-            reason = reason or TIME_ERROR
-            stats.rejections[reason] = stats.rejections.get(reason, 0) + 1
-            impulsive = True
-            continue
+        if not reason and after_kink and not impulsive and candidate.time_error > 1.0:
+            reason = TIME_ERROR             # an error above the scale of the unknowns themselves
         if reason:
             stats.rejections[reason] = stats.rejections.get(reason, 0) + 1
+            if after_kink and not impulsive:
+                # the acceleration just after a kink may be an impulse of microseconds (a
+                # prescribed velocity that jumps against a stiff damper such as sticking
+                # contact), which the scheme takes for the whole step: the same step again
+                # by backward Euler, which does not use that acceleration
+                impulsive = True
+                continue
             h = control.reject(step, reason)
             if h < control.dt_min:
                 stats.wall_time = time.perf_counter() - start
