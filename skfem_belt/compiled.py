@@ -1,4 +1,5 @@
-"""Compiled loops (numba) for the elastica, which runs in every Newton iteration.
+"""Compiled loops (numba) for the elastica and the accumulator, which run in every Newton
+iteration.
 
 - ``elastica_elements``: the elastica force and tangent of eq 39, element by element and
   point by point, with the formulas of ``elastica.py`` written out for one point (the
@@ -7,8 +8,13 @@
 
 They add into the residual and into the data vector of the model's sparsity pattern
 (``pattern.Pattern``; index nnz is a dump slot for entries of fixed DOFs), scaled by the
-Jacobian coefficient of their kind, so no Python runs per element.  Local element DOFs are
-ordered (function k, component c) -> 2 k + c.  The roll contact's loops are in
+Jacobian coefficient of their kind, so no Python runs per element.  The accumulator's adds
+(``terms.base.Accumulator``) are loops here too: ``add_product`` a constant matrix's product
+(mass, transport) into a residual, where scipy's costs 6-10 us of call overhead, several
+times the arithmetic on the paper's mesh; ``add_at`` a term's tangent entries at their
+positions, where numpy's add.at and bincount cost more than a pulley's few entries;
+``add_scaled`` a constant matrix's data vector, without numpy's temporary.  Local element
+DOFs are ordered (function k, component c) -> 2 k + c.  The roll contact's loops are in
 ``contact_kernels.py``, the band solver's in ``solvers/band_kernels.py``.
 """
 import numpy as np
@@ -37,12 +43,11 @@ def elastica_elements(local, dN, ddN, W, EA, EI, K0, jacobian, fe, ke):
     quadrature weights times |J|; K0 (nel, nq) reference curvature.  Returns the strain energy.
     """
     nel, nq = W.shape
-    D = np.zeros((4, 4))
     energy = 0.0
-    fe[:, :] = 0.0
-    if jacobian:
-        ke[:, :, :] = 0.0
+    fe[:, :] = 0.0                                          # callers reuse fe and ke
     for e in range(nel):
+        if jacobian:
+            ke[e, :, :] = 0.0                               # here, while it is in cache
         for p in range(nq):
             a0 = a1 = b0 = b1 = 0.0
             for k in range(4):
@@ -52,52 +57,84 @@ def elastica_elements(local, dN, ddN, W, EA, EI, K0, jacobian, fe, ke):
                 b1 += ddN[e, p, k] * local[e, 2 * k + 1]
             m = a0 * a0 + a1 * a1
             s = np.sqrt(m)
+            i_m = 1.0 / m                                   # one division per point
+            i_s = s * i_m
             eps = s - 1.0                                   # eq 35
-            t0, t1 = a0 / s, a1 / s
-            K = (a0 * b1 - a1 * b0) / m                     # eq 36
+            K = (a0 * b1 - a1 * b0) * i_m                   # eq 36
             N = EA * eps
             M = EI * (K - K0[e, p])
             w = W[e, p]
             energy += 0.5 * w * (N * eps + M * (K - K0[e, p]))
-            dK0 = (b1 - 2.0 * K * a0) / m
-            dK1 = (-b0 - 2.0 * K * a1) / m
-            dK2 = -a1 / m
-            dK3 = a0 / m
-            s0 = N * t0 + M * dK0                           # dw/dg, eq 39
-            s1 = N * t1 + M * dK1
-            s2 = M * dK2
-            s3 = M * dK3
+            dK0 = (b1 - 2.0 * K * a0) * i_m
+            dK1 = (-b0 - 2.0 * K * a1) * i_m
+            dK2 = -a1 * i_m
+            dK3 = a0 * i_m
+            wN, wM = w * N * i_s, w * M
+            s0 = wN * a0 + wM * dK0                         # w dw/dg, eq 39; deps/da = a / |a|
+            s1 = wN * a1 + wM * dK1
+            s2 = wM * dK2
+            s3 = wM * dK3
             for k in range(4):
-                fe[e, 2 * k] += w * (dN[e, p, k] * s0 + ddN[e, p, k] * s2)
-                fe[e, 2 * k + 1] += w * (dN[e, p, k] * s1 + ddN[e, p, k] * s3)
+                fe[e, 2 * k] += dN[e, p, k] * s0 + ddN[e, p, k] * s2
+                fe[e, 2 * k + 1] += dN[e, p, k] * s1 + ddN[e, p, k] * s3
             if not jacobian:
                 continue
-            deps = (t0, t1)
-            dK = (dK0, dK1, dK2, dK3)
-            a = (a0, a1)
-            pa = (-a1 / m, a0 / m)
-            u = (2.0 * (-b1) / m + 4.0 * K * a0 / m, 2.0 * b0 / m + 4.0 * K * a1 / m)
-            for i in range(4):
-                for j in range(4):
-                    D[i, j] = EI * dK[i] * dK[j]
-            for i in range(2):
-                for j in range(2):
-                    delta = 1.0 if i == j else 0.0
-                    D[i, j] += (EA * (deps[i] * deps[j] + eps * (delta - deps[i] * deps[j]) / s)
-                                + M * ((u[i] * a[j] + a[i] * u[j]) / m - 2.0 * K * delta / m))
-                    D[i, 2 + j] += M * (-2.0 * a[i] / m * pa[j])
-            D[0, 3] += M / m
-            D[1, 2] -= M / m
-            for i in range(2):
-                for j in range(2):
-                    D[2 + j, i] = D[i, 2 + j]
-            # ke += w B^T D B with B[c, 2k + c] = dN_k, B[2 + c, 2k + c] = ddN_k
+            # w D, D = d2w/dg2 = EI dK dK^T + EA t t^T + N d2eps/dg2 + M d2K/dg2 (eq 38-39) with
+            # t = a / |a|, d2eps/da2 = (I - t t^T) / |a| and d2K/dg2 as in
+            # elastica.material_curvature.  D is a Hessian, so symmetric: its entries i <= j
+            wEI, wEA, q = w * EI, (w * EA - wN) * i_m, 2.0 * wM * i_m
+            h0, h1, h2 = wEI * dK0, wEI * dK1, wEI * dK2
+            D00 = h0 * dK0 + wEA * a0 * a0 + wN - q * (2.0 * dK0 * a0 + K)
+            D11 = h1 * dK1 + wEA * a1 * a1 + wN - q * (2.0 * dK1 * a1 + K)
+            D01 = h0 * dK1 + wEA * a0 * a1 - q * (dK0 * a1 + a0 * dK1)
+            c0, c1, wMm = h0 - q * a0, h1 - q * a1, wM * i_m
+            D02, D03, D12, D13 = c0 * dK2, c0 * dK3 + wMm, c1 * dK2 - wMm, c1 * dK3
+            D22, D23, D33 = h2 * dK2, h2 * dK3, wEI * dK3 * dK3
+            # ke += B^T (w D) B with B[c, 2k + c] = dN_k, B[2 + c, 2k + c] = ddN_k.  B is sparse:
+            # row 2k + c of B^T w D is E = dN_k (w D)[c] + ddN_k (w D)[2 + c], and then
+            # ke[2k + c, 2l + d] = E[d] dN_l + E[2 + d] ddN_l.  ke is symmetric, so only its
+            # upper triangle is summed here (blocks l >= k) and mirrored after the last point
             for k in range(4):
-                for c in range(2):
-                    for l in range(4):
-                        for d in range(2):
-                            ke[e, 2 * k + c, 2 * l + d] += w * (
-                                dN[e, p, k] * (D[c, d] * dN[e, p, l] + D[c, 2 + d] * ddN[e, p, l])
-                                + ddN[e, p, k] * (D[2 + c, d] * dN[e, p, l]
-                                                  + D[2 + c, 2 + d] * ddN[e, p, l]))
+                x, y = dN[e, p, k], ddN[e, p, k]
+                E00, E01 = x * D00 + y * D02, x * D01 + y * D12       # row 2k
+                E02, E03 = x * D02 + y * D22, x * D03 + y * D23
+                E10, E11 = x * D01 + y * D03, x * D11 + y * D13       # row 2k + 1
+                E12, E13 = x * D12 + y * D23, x * D13 + y * D33
+                ke[e, 2 * k, 2 * k] += E00 * x + E02 * y
+                ke[e, 2 * k, 2 * k + 1] += E01 * x + E03 * y
+                ke[e, 2 * k + 1, 2 * k + 1] += E11 * x + E13 * y
+                for l in range(k + 1, 4):
+                    u, v = dN[e, p, l], ddN[e, p, l]
+                    ke[e, 2 * k, 2 * l] += E00 * u + E02 * v
+                    ke[e, 2 * k, 2 * l + 1] += E01 * u + E03 * v
+                    ke[e, 2 * k + 1, 2 * l] += E10 * u + E12 * v
+                    ke[e, 2 * k + 1, 2 * l + 1] += E11 * u + E13 * v
+        if jacobian:
+            for i in range(1, 8):
+                for j in range(i):
+                    ke[e, i, j] = ke[e, j, i]
     return energy
+
+
+@njit(cache=True)
+def add_product(indptr, indices, data, x, scale, out):
+    """out += scale A x for the CSR matrix A = (data, indices, indptr)."""
+    for i in range(indptr.size - 1):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        out[i] += scale * s
+
+
+@njit(cache=True)
+def add_at(data, positions, values, c):
+    """data[positions] += c values, with repeated positions summed."""
+    for k in range(positions.size):
+        data[positions[k]] += c * values[k]
+
+
+@njit(cache=True)
+def add_scaled(out, x, c):
+    """out[:x.size] += c x, in one pass (numpy's makes a temporary of c x first)."""
+    for k in range(x.size):
+        out[k] += c * x[k]

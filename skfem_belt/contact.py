@@ -117,9 +117,9 @@ class RollContact(Term):
         # per (point, pulley) pair its branch, and for slip its direction (e_x, e_y)
         self.n_branches = 3 * self.n_pairs
         self._verlet = None
-        self._position_dofs = mesh.nodal_dofs[:2].ravel()
-        self._slope_dofs = mesh.nodal_dofs[2:].ravel()
-        self._h_max = float(h.max())
+        # how far a belt DOF's change can carry a point: positions by it, slopes times L
+        self._reach = np.ones(self.n_belt)
+        self._reach[mesh.nodal_dofs[2:].ravel()] = h.max()
         self._slot = np.full(self.n_pulleys, -1)
         self._slot[list(self.pulleys.free)] = np.arange(self.pulleys.n_dofs)
         blocks = self.blocks(model)
@@ -136,11 +136,12 @@ class RollContact(Term):
         the pulleys did not move and no belt DOF moved enough to carry a point a quarter of
         the margin: positions by their change, slopes times the element length)."""
         cached = self._verlet
-        if cached is not None and np.array_equal(cached[0], state.center):
-            change = np.abs(q_full[:self.n_belt] - cached[1])
-            reach = max(change[self._position_dofs].max(initial=0.0),
-                        self._h_max * change[self._slope_dofs].max(initial=0.0))
-            if 1.5 * reach < 0.25 * self.margin:
+        if cached is not None and (cached[0] is state.center
+                                   or np.array_equal(cached[0], state.center)):
+            change = q_full[:self.n_belt] - cached[1]
+            np.abs(change, out=change)
+            change *= self._reach
+            if 1.5 * change.max() < 0.25 * self.margin:
                 return cached[2], cached[3]
         local = q_full[self.dofs].reshape(-1, 4, 2)
         centreline = np.einsum("pk,pkc->pc", self.shapes[:, 0], local)
@@ -153,13 +154,21 @@ class RollContact(Term):
                   else np.zeros(0, dtype=np.int64))
         dist = np.hypot(*(centreline[point] - state.center[pulley]).T)
         close = dist <= state.radius[pulley] + margin
-        self._verlet = (state.center.copy(), q_full[:self.n_belt].copy(), point[close],
-                        pulley[close])
+        # the centres are not copied: ``Pulleys.state`` makes new arrays when they move
+        self._verlet = (state.center, q_full[:self.n_belt].copy(), point[close], pulley[close])
         return point[close], pulley[close]
 
-    def _evaluate(self, q_full, v_full, t, v0, conditions=None, active=None, acc=None):
+    def _evaluate(self, q_full, v_full, t, v0, conditions=None, active=None):
+        """(point, pulley, out, state) of the pairs in contact by the law (or the frozen
+        branches of ``active``); out as ``contact_kernels.COLUMNS``."""
+        point, pulley, out, state = self._run(q_full, v_full, t, v0, conditions, active)
+        on = out[:, kernel.ON] > 0.0
+        return point[on], pulley[on], out[on], state
+
+    def _run(self, q_full, v_full, t, v0, conditions=None, active=None, acc=None):
         """Run the law on the candidate pairs (or the frozen ones of ``active``); with ``acc``
-        add forces and, if it wants them, Jacobians.  Returns (point, pulley, out, state)."""
+        add forces and, if it wants them, Jacobians.  Returns (point, pulley, out, state) of
+        all pairs run."""
         state = self.pulleys.state(q_full, v_full, t, conditions)
         if active is None:
             point, pulley = self._candidates(q_full, state)
@@ -185,12 +194,11 @@ class RollContact(Term):
                                dataK, cK, dataC, cC)
         kernel.roll_contact(point, pulley, frozen, direction, self._points, rolls, law, v0,
                             q_full, v_full, target, out)
-        on = out[:, kernel.ON] > 0.0
-        return point[on], pulley[on], out[on], state
+        return point, pulley, out, state
 
     # --- assembly --------------------------------------------------------------------------
     def add(self, model, s, acc):
-        self._evaluate(s.q, s.v, s.t, s.v0, s.conditions, s.active, acc)
+        self._run(s.q, s.v, s.t, s.v0, s.conditions, s.active, acc)
 
     def branches(self, model, s, previous=None, stick=False):
         """Branch of every (point, pulley) pair, flattened: OFF, STICK or SLIP_FORWARD /

@@ -15,9 +15,11 @@
 ``contact_law.py`` is the same law in numpy, written to be read against the paper, and
 ``tests/test_contact_law.py`` holds the two equal.  A point's shape table S = shapes[pt]
 (3, 4) holds N, N', N'' at it; local element DOFs are ordered (function k, component c) ->
-2 k + c.  Operators on the element DOFs are kept as three 2 x 2 blocks, one per shape-function
-derivative: dp_c/dq = sum_a S_a (x) A_a.  The helpers are inlined into the loop
-(``inline="always"``): as calls they slowed it down (``add_tangent`` alone by 8 %).
+2 k + c.  The tangent works with 2 x 8 matrices on the element DOFs: B = dp_c/dq =
+sum_a S_a (x) A_a (a 2 x 2 block A_a per shape-function derivative), V = dv_c/dq and the
+derivatives of F made of them; K and C are products B^T (..) of two.  The helpers are inlined
+into the loop (``inline="always"``): as calls they slowed it down (``add_tangent`` alone by
+8 %).
 """
 from collections import namedtuple
 
@@ -118,23 +120,23 @@ def _G(t0, t1, stretch, z0, z1, out):
 
 
 @njit(cache=True, inline="always")
-def surface_point_derivatives(point, Dn, v0, A, Jv, G):
-    """dp_c/dq = sum_a S_a (x) A_a (a over N, N', N''): A = (I, y dn/dr', 0); and
-    dv_c/dq = N' (x) Jv + N'' (x) v0 y dn/dr'.  dv_c/dq_t = dp_c/dq, v_c being linear in the
-    velocities."""
-    y = point.y
-    A[:, :, :] = 0.0
-    A[0, 0, 0] = A[0, 1, 1] = 1.0
-    for r in range(2):
-        for c in range(2):
-            A[1, r, c] = y * Dn[r, c]
+def surface_point_derivatives(points, pt, point, Dn, v0, B, V, G):
+    """B = dp_c/dq = sum_a S_a (x) A_a (a over N, N', N''), A = (I, y dn/dr', 0), and
+    V = dv_c/dq = N' (x) Jv + N'' (x) v0 y dn/dr', both (2, 8).  dv_c/dq_t = dp_c/dq, v_c
+    being linear in the velocities."""
+    shapes, y = points.shapes, point.y
     t0, t1 = point.tangent
     _G(t0, t1, point.stretch, point.slope_rate[0], point.slope_rate[1], G)
     # v_c = r_t + v0 r' + y dn/dr' (r'_t + v0 r''): through r', v0 I + y d(dn/dr' z)/dr'
-    Jv[0, 0] = v0 + y * G[1, 0]
-    Jv[0, 1] = y * G[1, 1]
-    Jv[1, 0] = -y * G[0, 0]
-    Jv[1, 1] = v0 - y * G[0, 1]
+    Jv = ((v0 + y * G[1, 0], y * G[1, 1]), (-y * G[0, 0], v0 - y * G[0, 1]))
+    yDn = ((y * Dn[0, 0], y * Dn[0, 1]), (y * Dn[1, 0], y * Dn[1, 1]))
+    # the sums over a done once here, not in every entry of K and C
+    for k in range(4):
+        N, N1, N2 = shapes[pt, 0, k], shapes[pt, 1, k], shapes[pt, 2, k]
+        for c in range(2):
+            for r in range(2):
+                B[r, 2 * k + c] = N1 * yDn[r][c] + (N if r == c else 0.0)
+                V[r, 2 * k + c] = N1 * Jv[r][c] + N2 * v0 * yDn[r][c]
 
 
 @njit(cache=True, inline="always")
@@ -303,86 +305,61 @@ def add_force(points, pt, y, Dn, F, moment, pulley_dof, residual):
 
 
 @njit(cache=True, inline="always")
-def add_tangent(points, pt, point, Dn, v0, F, dF, slot, target, w):
+def add_tangent(points, pt, point, F, dF, slot, target, w):
     """K = d(-dp_c/dq^T F)/dq and C = d(..)/dq_t of the pair, with the couplings of a free
     pulley (``slot`` >= 0: row d(d x F)/d(q, q_t), column d/d omega), into the data vectors.
 
-    dF/dq = Fd dp_c/dq + Fv dv_c/dq, dF/dq_t = Fv dp_c/dq (chain rule through d = p_c - m
-    and v_c, Fd = dF/dd, Fv = dF/dv_c), as blocks X_a and Y_a; the offset point's second
-    derivative adds y N'^T G(r', F^perp) N'.  ``w``: work arrays, A and Jv filled by
-    ``surface_point_derivatives``."""
-    A, Jv, X, Y, Kb, Cb, K9, C9, G = w.A, w.Jv, w.X, w.Y, w.Kb, w.Cb, w.K9, w.C9, w.G
+    dF/dq = Fd B + Fv V, dF/dq_t = Fv B (chain rule through d = p_c - m and v_c, Fd = dF/dd,
+    Fv = dF/dv_c), as (2, 8) matrices DF and DFt; K = -B^T DF - y N'^T G(r', F^perp) N' (the
+    offset point's second derivative) and C = -B^T DFt.  ``w``: work arrays, B and V filled
+    by ``surface_point_derivatives``."""
+    B, V, DF, DFt, G = w.B, w.V, w.DF, w.DFt, w.G
     Fd, Fv = dF.d, dF.v_c
-    shapes, element = points.shapes, points.element[pt]
-    y = point.y
+    shapes, element, y = points.shapes, points.element[pt], point.y
     F0, F1 = F
-    for r in range(2):
-        for c in range(2):
-            X[0, r, c] = Fd[r, 0] * A[0, 0, c] + Fd[r, 1] * A[0, 1, c]
-            X[1, r, c] = (Fd[r, 0] * A[1, 0, c] + Fd[r, 1] * A[1, 1, c]
-                          + Fv[r, 0] * Jv[0, c] + Fv[r, 1] * Jv[1, c])
-            X[2, r, c] = v0 * y * (Fv[r, 0] * Dn[0, c] + Fv[r, 1] * Dn[1, c])
-            for b in range(2):
-                Y[b, r, c] = Fv[r, 0] * A[b, 0, c] + Fv[r, 1] * A[b, 1, c]
-            Y[2, r, c] = 0.0
-    for ia in range(3):
-        for ib in range(3):
-            for r in range(2):
-                for c in range(2):
-                    Kb[ia, ib, r, c] = -(A[ia, 0, r] * X[ib, 0, c] + A[ia, 1, r] * X[ib, 1, c])
-                    Cb[ia, ib, r, c] = -(A[ia, 0, r] * Y[ib, 0, c] + A[ia, 1, r] * Y[ib, 1, c])
+    # scalars in locals here and below: the compiler reloads array entries after every store
+    (Fd00, Fd01), (Fd10, Fd11) = (Fd[0, 0], Fd[0, 1]), (Fd[1, 0], Fd[1, 1])
+    (Fv00, Fv01), (Fv10, Fv11) = (Fv[0, 0], Fv[0, 1]), (Fv[1, 0], Fv[1, 1])
+    for j in range(8):
+        B0, B1, V0, V1 = B[0, j], B[1, j], V[0, j], V[1, j]
+        DF[0, j] = Fd00 * B0 + Fd01 * B1 + Fv00 * V0 + Fv01 * V1
+        DF[1, j] = Fd10 * B0 + Fd11 * B1 + Fv10 * V0 + Fv11 * V1
+        DFt[0, j] = Fv00 * B0 + Fv01 * B1
+        DFt[1, j] = Fv10 * B0 + Fv11 * B1
     t0, t1 = point.tangent
     _G(t0, t1, point.stretch, -F1, F0, G)
-    for r in range(2):
-        for c in range(2):
-            Kb[1, 1, r, c] -= y * G[r, c]
-    for k in range(4):
-        for c in range(2):
-            for l in range(4):
-                for dd in range(2):
-                    sk = 0.0
-                    sc = 0.0
-                    for ia in range(3):
-                        for ib in range(3):
-                            prod = shapes[pt, ia, k] * shapes[pt, ib, l]
-                            sk += prod * Kb[ia, ib, c, dd]
-                            sc += prod * Cb[ia, ib, c, dd]
-                    K9[2 * k + c, 2 * l + dd] = sk
-                    C9[2 * k + c, 2 * l + dd] = sc
+    positions = (target.element_positions[element] if slot < 0
+                 else target.coupled_positions[slot, element])
+    dataK, dataC, cK, cC = target.dataK, target.dataC, target.cK, target.cC
+    # two products an entry (the shape sums are in B and DF), added straight into the data
+    # vectors: no 9 x 9 blocks to fill and read back
+    for i in range(8):
+        Bi0, Bi1 = B[0, i], B[1, i]
+        yN1 = y * shapes[pt, 1, i // 2]
+        Gi0, Gi1 = G[i % 2, 0], G[i % 2, 1]
+        for j in range(8):
+            yNN = yN1 * shapes[pt, 1, j // 2]
+            pos = positions[i, j]
+            dataK[pos] += cK * (-(Bi0 * DF[0, j] + Bi1 * DF[1, j])
+                                - yNN * (Gi0 if j % 2 == 0 else Gi1))
+            dataC[pos] += cC * -(Bi0 * DFt[0, j] + Bi1 * DFt[1, j])
     if slot < 0:
-        for i in range(8):
-            for j in range(8):
-                pos = target.element_positions[element, i, j]
-                target.dataK[pos] += target.cK * K9[i, j]
-                target.dataC[pos] += target.cC * C9[i, j]
         return
-    # K9[:, 8] stays zero: the angle is cyclic, nothing depends on it but through omega
+    # no column d/d angle in K: the angle is cyclic, nothing depends on it but through omega
     d0, d1 = point.d
     Fw0, Fw1 = dF.omega[0], dF.omega[1]
     mF0, mF1 = F1, -F0                         # d(d x F)/dd = -F^perp
     Pd0, Pd1 = -d1, d0                         # d(d x F)/dF = d^perp
-    for k in range(4):
-        for c in range(2):
-            col = 2 * k + c
-            row_k = row_c = 0.0
-            for ia in range(3):
-                row_k += shapes[pt, ia, k] * (A[ia, 0, c] * mF0 + A[ia, 1, c] * mF1
-                                              + X[ia, 0, c] * Pd0 + X[ia, 1, c] * Pd1)
-                row_c += shapes[pt, ia, k] * (Y[ia, 0, c] * Pd0 + Y[ia, 1, c] * Pd1)
-            # -dp_c/dq^T dF/domega
-            C9[col, 8] = -(shapes[pt, 0, k] * (Fw0 if c == 0 else Fw1)
-                           + shapes[pt, 1, k] * y * (Dn[0, c] * Fw0 + Dn[1, c] * Fw1))
-            K9[8, col] = row_k
-            C9[8, col] = row_c
-    C9[8, 8] = Pd0 * Fw0 + Pd1 * Fw1
-    for i in range(9):
-        for j in range(9):
-            pos = target.coupled_positions[slot, element, i, j]
-            target.dataK[pos] += target.cK * K9[i, j]
-            target.dataC[pos] += target.cC * C9[i, j]
+    for j in range(8):
+        pos = positions[8, j]
+        dataK[pos] += cK * (mF0 * B[0, j] + mF1 * B[1, j] + Pd0 * DF[0, j] + Pd1 * DF[1, j])
+        dataC[pos] += cC * (Pd0 * DFt[0, j] + Pd1 * DFt[1, j])
+        # -dp_c/dq^T dF/domega
+        dataC[positions[j, 8]] += cC * -(B[0, j] * Fw0 + B[1, j] * Fw1)
+    dataC[positions[8, 8]] += cC * (Pd0 * Fw0 + Pd1 * Fw1)
 
 
-Work = namedtuple("Work", "A Jv X Y Kb Cb K9 C9 G")
+Work = namedtuple("Work", "B V DF DFt G")
 
 
 def roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, target, out):
@@ -403,8 +380,7 @@ def _roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, tar
     points, rolls, law, target = Points(*points), Rolls(*rolls), Law(*law), Target(*target)
     Dn = np.zeros((2, 2))
     dF = Derivatives(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2))
-    w = Work(np.zeros((3, 2, 2)), np.zeros((2, 2)), np.zeros((3, 2, 2)), np.zeros((3, 2, 2)),
-             np.zeros((3, 3, 2, 2)), np.zeros((3, 3, 2, 2)), np.zeros((9, 9)), np.zeros((9, 9)),
+    w = Work(np.zeros((2, 8)), np.zeros((2, 8)), np.zeros((2, 8)), np.zeros((2, 8)),
              np.zeros((2, 2)))
     for i in range(point.size):
         pt, pl = point[i], pulley[i]
@@ -437,5 +413,5 @@ def _roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, tar
             continue
         add_force(points, pt, kin.y, Dn, force.F, moment, rolls.dof[pl], target.residual)
         if target.jacobian:
-            surface_point_derivatives(kin, Dn, v0, w.A, w.Jv, w.G)
-            add_tangent(points, pt, kin, Dn, v0, force.F, dF, rolls.slot[pl], target, w)
+            surface_point_derivatives(points, pt, kin, Dn, v0, w.B, w.V, w.G)
+            add_tangent(points, pt, kin, force.F, dF, rolls.slot[pl], target, w)

@@ -1,4 +1,10 @@
-"""Functions of time for prescribed quantities (speeds, rotations, shifts, torques)."""
+"""Functions of time for prescribed quantities (speeds, rotations, shifts, torques).
+
+They are evaluated at scalar times in every Newton iteration, so the pieces are found by
+``bisect`` on the tuple of times: numpy's searchsorted and interp cost microseconds per call
+in converting their arguments.
+"""
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,8 +30,8 @@ class PiecewiseLinear:
             raise ValueError("a piecewise linear function needs equally many times and values")
         if np.any(np.diff(t) <= 0.0):
             raise ValueError("the times of a piecewise linear function must increase")
-        object.__setattr__(self, "times", tuple(t))
-        object.__setattr__(self, "values", tuple(y))
+        object.__setattr__(self, "times", tuple(t.tolist()))
+        object.__setattr__(self, "values", tuple(y.tolist()))
         # the integral at every break, for integral(t) without a loop
         if t.size > 1:
             cumulative = np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))))
@@ -47,13 +53,20 @@ class PiecewiseLinear:
         return cls((t_start, t_end), (float(initial), float(value)))
 
     def value(self, t):
-        return float(np.interp(t, self._t, self._y))
+        times, values = self.times, self.values
+        if t <= times[0]:
+            return values[0]
+        if t >= times[-1]:
+            return values[-1]
+        k = bisect_right(times, t) - 1
+        slope = (values[k + 1] - values[k]) / (times[k + 1] - times[k])
+        return slope * (t - times[k]) + values[k]
 
     def rate(self, t):
         times, values = self.times, self.values
         if len(times) < 2 or t <= times[0] or t > times[-1]:
             return 0.0
-        k = int(np.searchsorted(times, t, side="left")) - 1
+        k = bisect_left(times, t) - 1
         return (values[k + 1] - values[k]) / (times[k + 1] - times[k])
 
     def integral(self, t):
@@ -66,7 +79,7 @@ class PiecewiseLinear:
             return y[0] * (t - tt[0])
         if t >= tt[-1]:
             return self._cumulative[-1] + y[-1] * (t - tt[-1])
-        k = int(np.searchsorted(tt, t, side="right")) - 1
+        k = bisect_right(self.times, t) - 1
         yt = y[k] + (y[k + 1] - y[k]) * (t - tt[k]) / (tt[k + 1] - tt[k])
         return self._cumulative[k] + 0.5 * (y[k] + yt) * (t - tt[k])
 

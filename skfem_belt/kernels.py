@@ -90,16 +90,22 @@ class ElasticKernel:
         shape = tables.weights.shape
         self._fe = np.zeros((shape[0], 8))
         self._ke = np.zeros((shape[0], 8, 8))
+        self._table = (None, None)
 
     def _curvature(self, K0):
+        """K0 at the quadrature points as the kernel wants it, (nel, nq) contiguous; kept for
+        the next call with the same K0 (every Newton iteration after the release)."""
         K0 = self.K0 if K0 is None else K0
-        return np.broadcast_to(np.asarray(K0, dtype=float), self.tables.weights.shape)
+        if self._table[0] is not K0:
+            table = np.broadcast_to(np.asarray(K0, dtype=float), self.tables.weights.shape)
+            self._table = (K0, np.ascontiguousarray(table))
+        return self._table[1]
 
     def energy(self, q, K0=None):
         """Strain energy W_I of eq 38 [J]."""
         t = self.tables
         return elastica_elements(q[t.element_dofs], t.dN, t.ddN, t.weights, self.EA, self.EI,
-                                 np.ascontiguousarray(self._curvature(K0)), False, self._fe,
+                                 self._curvature(K0), False, self._fe,
                                  self._ke)
 
     def force_and_tangent(self, q, tangent=True, K0=None):
@@ -107,7 +113,7 @@ class ElasticKernel:
         are reused by the next call."""
         t = self.tables
         elastica_elements(q[t.element_dofs], t.dN, t.ddN, t.weights, self.EA, self.EI,
-                          np.ascontiguousarray(self._curvature(K0)), tangent, self._fe, self._ke)
+                          self._curvature(K0), tangent, self._fe, self._ke)
         return self._fe, (self._ke if tangent else None)
 
 

@@ -23,6 +23,9 @@ from .terms import Accumulator, Conditions, State, TransportInertia, belt_terms
 from .terms.elastic import check_assembly
 
 
+_DEFAULT_CONDITIONS = Conditions()
+
+
 @dataclass(frozen=True)
 class Support:
     """Fixed DOFs at ``node``: a subset of rx, ry, drx, dry.
@@ -192,9 +195,11 @@ class BeltModel:
         return full
 
     def expand_rate(self, v):
-        """Full velocity (or acceleration) from free DOFs: supports do not move in time."""
+        """Full velocity (or acceleration) from free DOFs (None: zero): supports do not move in
+        time."""
         full = np.zeros(self.n_full)
-        full[self.free] = v
+        if v is not None:
+            full[self.free] = v
         return full
 
     def initial(self):
@@ -243,16 +248,14 @@ class BeltModel:
 
     def state(self, q, v, a, t, conditions=None):
         """The full ``State`` that terms see for free vectors q, v, a (None: zero)."""
-        conditions = Conditions() if conditions is None else conditions
-        zeros = np.zeros(self.n)
+        conditions = _DEFAULT_CONDITIONS if conditions is None else conditions
         transport_speed, acceleration = self.speed(t, conditions.v0, conditions.speed)
         if transport_speed != 0.0 and not self.moving:
             raise ValueError(f"a transport speed v0 = {transport_speed:g} m/s on a model without "
                              "transport terms: build it with moving=True (or a transport)")
-        return State(q=self.expand(q, conditions.load),
-                     v=self.expand_rate(zeros if v is None else v),
-                     a=self.expand_rate(zeros if a is None else a),
-                     t=t, conditions=conditions, v0=transport_speed, dv0=acceleration)
+        return State(q=self.expand(q, conditions.load), v=self.expand_rate(v),
+                     a=self.expand_rate(a), t=t, conditions=conditions, v0=transport_speed,
+                     dv0=acceleration)
 
     def branches(self, q, v=None, a=None, t=None, conditions=None, *, previous=None,
                  stick=False):

@@ -5,6 +5,8 @@ vector on one CSR pattern, so that the Newton matrix cK K + cC C + cM M is a sum
 one CSR wrap, with no sparse-matrix algebra (and none of its Python overhead) per iteration.
 Constrained DOFs are dropped when entries are scattered: the pattern holds J[free, free].
 """
+import copy
+
 import numpy as np
 import scipy.sparse as sp
 
@@ -36,6 +38,8 @@ class Pattern:
         self.indices = (keys % self.n).astype(np.int32)
         self.indptr = np.searchsorted(keys, np.arange(self.n + 1) * self.n).astype(np.int32)
         self.diagonal = self.positions(np.arange(self.n), np.arange(self.n), reduced=True)
+        self._template = sp.csr_matrix((np.zeros(self.nnz), self.indices, self.indptr),
+                                       shape=(self.n, self.n))
 
     def positions(self, rows, cols, reduced=False):
         """Index into the data vector of entries (rows, cols); ``nnz`` (a dump slot) if dropped."""
@@ -66,7 +70,14 @@ class Pattern:
         return self.scatter(self.positions(coo.row, coo.col), coo.data)
 
     def matrix(self, data):
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+        """The CSR matrix of a data vector (nnz floats).  Like scipy's constructor it shares
+        the pattern's index arrays; it copies a template instead, whose checks of them
+        scipy's constructor would repeat (17 us of the 2 us here, in every iteration)."""
+        if data.shape != (self.nnz,):
+            raise ValueError(f"a data vector of {self.nnz} entries, got shape {data.shape}")
+        matrix = copy.copy(self._template)
+        matrix.data = data
+        return matrix
 
     def restrict(self, vector):
         """Free part of a full vector."""

@@ -138,6 +138,8 @@ class Pulleys(Term):
         self._dof_array = self.dofs()
         self._dof_index = np.full(len(self.pulleys), -1)
         self._dof_index[self.free] = self._dof_array
+        self._inertia = np.array([self.pulleys[k].inertia for k in self.free])
+        self._damping = np.array([self.pulleys[k].damping for k in self.free])
         self._prescribed = None                  # (t, load, speed) and what they prescribe
 
     def breakpoints(self):
@@ -159,6 +161,8 @@ class Pulleys(Term):
                 center[k], velocity[k] = p.center_at(t, load)
                 if p.driven:
                     angle[k], omega[k] = p.omega_at(t, speed)
+            if self._prescribed is not None and np.array_equal(center, self._prescribed[1]):
+                center = self._prescribed[1]      # the same object while the centres rest
             self._prescribed = (key, center, velocity, angle, omega)
         _, center, velocity, angle, omega = self._prescribed
         angle, omega = angle.copy(), omega.copy()
@@ -170,11 +174,8 @@ class Pulleys(Term):
     def add(self, model, s, acc):
         if not self.n_dofs:
             return
-        dofs = self.dofs()
-        inertia = np.array([self.pulleys[k].inertia for k in self.free])
-        damping = np.array([self.pulleys[k].damping for k in self.free])
-        if s.steady:
-            damping = damping + STEADY_DAMPING
+        dofs, inertia = self._dof_array, self._inertia
+        damping = self._damping + STEADY_DAMPING if s.steady else self._damping
         omega = s.v[dofs]
         load, dload = self._load(s.t, omega, s.torque)
         acc.residual[dofs] += inertia * s.a[dofs] + damping * omega + load
@@ -203,8 +204,7 @@ class Pulleys(Term):
     def energies(self, model, q_full, v_full, t):
         if not self.n_dofs:
             return {}
-        inertia = np.array([self.pulleys[k].inertia for k in self.free])
-        return {"pulley_kinetic": float(0.5 * inertia @ v_full[self.dofs()] ** 2)}
+        return {"pulley_kinetic": float(0.5 * self._inertia @ v_full[self._dof_array] ** 2)}
 
     def history(self, model, q_full, v_full, t):
         """<name>.angle [rad] and <name>.omega [rad/s] of every pulley; load_power [W]."""

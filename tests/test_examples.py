@@ -157,5 +157,7 @@ def test_verify_statics_script():
         assert abs(exact[(f"tip load k={k}", "v/L")] - v) < 1e-9
     for row in rows:
         computed, reference, error, tol = map(float, row[2:6])
-        assert abs(abs(computed - reference) - error) <= 1e-2 * error + 1e-12
+        # the columns are printed to 10 significant digits (error to 3)
+        resolution = 1e-9 * max(abs(computed), abs(reference))
+        assert abs(abs(computed - reference) - error) <= 1e-2 * error + resolution + 1e-12
         assert error <= tol

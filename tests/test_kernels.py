@@ -132,6 +132,21 @@ def test_elastic_kernel_matches_forms(kind, K0_name):
     assert np.abs(f_forms).max() > 10.0 and abs(E_forms) > 1.0
 
 
+def test_elastic_kernel_overwrites_its_reused_arrays():
+    """force_and_tangent reuses its arrays: a call gives the same fe and Ke whatever the call
+    before left in them, and Ke (summed as an upper triangle and mirrored) is exactly symmetric."""
+    mesh, _, _, q = make_case("random")
+    kernel = ElasticKernel(ElementTables(mesh), SECTION, 0.7)
+    fe, Ke = (a.copy() for a in kernel.force_and_tangent(q))
+    assert np.array_equal(Ke, Ke.transpose(0, 2, 1))
+    kernel.force_and_tangent(1.3 * q + 0.1)
+    fe2, Ke2 = kernel.force_and_tangent(q)
+    assert np.array_equal(fe2, fe) and np.array_equal(Ke2, Ke)
+    kernel.force_and_tangent(1.3 * q + 0.1)
+    fe3, none = kernel.force_and_tangent(q, tangent=False)
+    assert none is None and np.array_equal(fe3, fe)
+
+
 def damping_scale(tables, q, qdot, v0, d_EA, d_EI):
     """Element-wise sums of |terms| of the damping integrals: the size round-off scales with.
 

@@ -4,7 +4,9 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from skfem_belt.solvers.band_kernels import small_inverse
 from skfem_belt.solvers.linear import BandedBordered, SingularMatrix, solver_for
+from skfem_belt.solvers.newton import newton
 
 
 def bordered_band(n=300, kl=3, ku=5, m=2, seed=0):
@@ -63,3 +65,37 @@ def test_unknowns_of_one_node_stay_together_in_order():
     assert np.array_equal(blocks, blocks[:, :1] + np.arange(4))
     assert np.array_equal(np.sort(blocks[:, 0]), 4 * np.arange(nodes))
     assert solver.kl == solver.ku == 11                  # RCM's two-sided walk of the loop
+
+
+def test_schur_complement_of_equal_border_rows_is_singular():
+    """Two border rows alike (and so alike after equilibration): the Schur complement is
+    singular, which the factorisation says rather than inverting it."""
+    J = bordered_band(m=2)
+    i, j = solver_for(J.indptr, J.indices, J.shape[0]).border
+    J = J.tolil()
+    J[j, :] = J[i, :]
+    J[i, j] = J[j, j] = J[i, i]
+    J = J.tocsr()
+    solver = solver_for(J.indptr, J.indices, J.shape[0])
+    assert sorted(solver.border) == sorted((i, j))
+    with pytest.raises(SingularMatrix, match="Schur complement"):
+        solver.factor(J.data)
+
+
+def test_small_inverse_of_the_border():
+    rng = np.random.default_rng(4)
+    for m in (1, 2, 5):
+        S = rng.standard_normal((m, m)) + np.diag(np.full(m, 0.1))
+        inverse, regular = small_inverse(S)
+        assert regular and np.allclose(inverse @ S, np.eye(m), atol=1e-12)
+    assert not small_inverse(np.zeros((1, 1)))[1]
+
+
+def test_newton_refuses_an_update_of_a_matrix_singular_to_working_precision():
+    """[[0.1, 0.7], [0.3, 2.1]] is singular, but its LU's last pivot rounds to 4e-16, not to
+    zero: the update (1e15) is refused with a reason instead of "converging" on it."""
+    J = sp.csr_matrix([[0.1, 0.7], [0.3, 2.1]])
+    b = np.array([1.0, 2.0])
+    result = newton(lambda x, jacobian: (J @ x - b, J if jacobian else None), np.zeros(2))
+    assert not result.converged
+    assert "singular to working precision" in result.reason

@@ -11,6 +11,7 @@ rows hold the fill-in of U, which gbtrf zeroes before use.  A compiled gbtrf (LA
 most rows (0.78 of its time at 29,000 swaps of 40,000 rows), not at the fewer swaps in the
 order of ``linear._band_order`` (1.0-1.2 of its time), so LAPACK's stays.
 """
+import numpy as np
 from numba import njit
 
 
@@ -28,3 +29,71 @@ def fill_band(data, entries, rows, columns, scale, kl, ku, ab):
             r = rows[k]
             ab[kl + ku + r - c, c] = scale[r] * data[entries[k]] * scale[c]
             k += 1
+
+
+@njit(cache=True)
+def equilibrating(n, rows, data, entries):
+    """The scale of n unknowns that makes their diagonal +-1: |d|^(-1/2) for the stored
+    diagonal entries d = data[entries] of ``rows``, 1 where d = 0 or none is stored."""
+    scale = np.ones(n)
+    for k in range(rows.size):
+        size = abs(data[entries[k]])
+        if size > 0.0:
+            scale[rows[k]] = 1.0 / np.sqrt(size)
+    return scale
+
+
+@njit(cache=True)
+def fill_block(data, entries, rows, columns, row_scale, column_scale, block):
+    """block[r, c] = row_scale[r] data[e] column_scale[c] for the stored entries e at (rows,
+    columns); zero elsewhere."""
+    block[:, :] = 0.0
+    for k in range(entries.size):
+        r, c = rows[k], columns[k]
+        block[r, c] = row_scale[r] * data[entries[k]] * column_scale[c]
+
+
+@njit(cache=True)
+def schur_complement(D, C, Z, columns):
+    """D - C Z[columns] for the few border rows; Z's entries below the smallest normal number
+    become zeros first (the border's influence decays along the band into subnormal numbers,
+    which cost a hundred times a normal one in every later product with Z)."""
+    tiny = np.finfo(np.float64).tiny
+    for i in range(Z.shape[0]):
+        for j in range(Z.shape[1]):
+            if abs(Z[i, j]) < tiny:
+                Z[i, j] = 0.0
+    S = D.copy()
+    for i in range(C.shape[0]):
+        for k in range(columns.size):
+            c = C[i, k]
+            if c != 0.0:
+                for j in range(Z.shape[1]):
+                    S[i, j] -= c * Z[columns[k], j]
+    return S
+
+
+@njit(cache=True)
+def small_inverse(S):
+    """The inverse of a small matrix (the border's Schur complement, a few rows) by
+    Gauss-Jordan elimination with partial pivoting, and whether it is regular."""
+    m = S.shape[0]
+    A, inverse = S.copy(), np.eye(m)
+    for k in range(m):
+        p = k + np.argmax(np.abs(A[k:, k]))
+        if A[p, k] == 0.0 or not np.isfinite(A[p, k]):
+            return inverse, False
+        for j in range(m):
+            A[k, j], A[p, j] = A[p, j], A[k, j]
+            inverse[k, j], inverse[p, j] = inverse[p, j], inverse[k, j]
+        pivot = A[k, k]
+        for j in range(m):
+            A[k, j] /= pivot
+            inverse[k, j] /= pivot
+        for i in range(m):
+            if i != k and A[i, k] != 0.0:
+                f = A[i, k]
+                for j in range(m):
+                    A[i, j] -= f * A[k, j]
+                    inverse[i, j] -= f * inverse[k, j]
+    return inverse, True

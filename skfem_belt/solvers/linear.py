@@ -21,7 +21,8 @@ import scipy.sparse.linalg as spla
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from .band_kernels import fill_band
+from .band_kernels import (equilibrating, fill_band, fill_block, schur_complement,
+                           small_inverse)
 
 
 class SingularMatrix(RuntimeError):
@@ -74,19 +75,18 @@ class BandedBordered:
         self._border_diagonal = np.flatnonzero((br < 0) & (rows == indices))
         self._border_diagonal_row = border_index[rows[self._border_diagonal]]
         self._band_shape = (2 * self.kl + self.ku + 1, inner.size)
+        # the border blocks' stored entries and their (row, column) in B, C and D
         right = (br >= 0) & (bc < 0)
-        self._B = np.flatnonzero(right)
-        self._B_flat = br[right] * m + border_index[indices[right]]
+        self._B = (np.flatnonzero(right), br[right], border_index[indices[right]])
         below = (br < 0) & (bc >= 0)
-        self._C = np.flatnonzero(below)
         # C's stored columns only: the border couples to a few band unknowns (a pulley to
         # its contact points), and the band solutions it multiplies decay along the band
         # into subnormal numbers, slow in a full-length product
         self._C_columns, column = np.unique(bc[below], return_inverse=True)
-        self._C_flat = border_index[rows[below]] * self._C_columns.size + column
+        self._C = (np.flatnonzero(below), border_index[rows[below]], column)
         corner = (br < 0) & (bc < 0)
-        self._D = np.flatnonzero(corner)
-        self._D_flat = border_index[rows[corner]] * m + border_index[indices[corner]]
+        self._D = (np.flatnonzero(corner), border_index[rows[corner]],
+                   border_index[indices[corner]])
         self.m = m
 
     def factor(self, data):
@@ -97,7 +97,7 @@ class _Factors:
     def __init__(self, solver, data):
         self.s = s = solver
         ni = s._band_shape[1]
-        self.inner_scale = _equilibrating(ni, s._diagonal_row, data[s._diagonal])
+        self.inner_scale = equilibrating(ni, s._diagonal_row, data, s._diagonal)
         band = np.empty(s._band_shape, order="F")
         fill_band(data, s._band, s._band_row, s._band_column, self.inner_scale, s.kl, s.ku,
                   band)
@@ -105,27 +105,18 @@ class _Factors:
         if info != 0:
             raise SingularMatrix(f"band factorisation failed (info {info})")
         if s.m:
-            B = np.zeros((ni, s.m))
-            B.ravel()[s._B_flat] = data[s._B]
-            C = np.zeros((s.m, s._C_columns.size))
-            C.ravel()[s._C_flat] = data[s._C]
-            D = np.zeros((s.m, s.m))
-            D.ravel()[s._D_flat] = data[s._D]
-            self.border_scale = _equilibrating(s.m, s._border_diagonal_row,
-                                               data[s._border_diagonal])
-            B *= self.inner_scale[:, None] * self.border_scale
-            C *= self.border_scale[:, None] * self.inner_scale[s._C_columns]
-            D *= self.border_scale[:, None] * self.border_scale
+            self.border_scale = equilibrating(s.m, s._border_diagonal_row, data,
+                                              s._border_diagonal)
+            B, self.C, D = (np.empty((ni, s.m)), np.empty((s.m, s._C_columns.size)),
+                            np.empty((s.m, s.m)))
+            fill_block(data, *s._B, self.inner_scale, self.border_scale, B)
+            fill_block(data, *s._C, self.border_scale, self.inner_scale[s._C_columns], self.C)
+            fill_block(data, *s._D, self.border_scale, self.border_scale, D)
             self.Z = self._band_solve(B)
-            # the border's influence decays along the band into subnormal numbers: as zeros
-            # they cost nothing in every solve's Z @ x_border
-            self.Z[np.abs(self.Z) < np.finfo(float).tiny] = 0.0
-            self.C = C
-            schur = D - _product(C, self.Z[s._C_columns])
-            try:
-                self.schur_inverse = np.linalg.inv(schur)       # a few unknowns at most
-            except np.linalg.LinAlgError:
-                raise SingularMatrix("the border's Schur complement is singular") from None
+            self.schur_inverse, regular = small_inverse(
+                schur_complement(D, self.C, self.Z, s._C_columns))
+            if not regular:
+                raise SingularMatrix("the border's Schur complement is singular")
 
     def _band_solve(self, rhs):
         x, info = dgbtrs(self.lu, self.s.kl, self.s.ku, rhs, self.piv)
@@ -169,15 +160,6 @@ def _product(C, x):
     wakes its threads for a long dot product, which on a loaded machine costs milliseconds
     (8 ms for 40,000 terms on two shared cores, 1,000 times the arithmetic)."""
     return np.einsum("ij,j...->i...", C, x)
-
-
-def _equilibrating(n, rows, diagonal):
-    """The scale of n unknowns that makes their diagonal +-1: |d|^(-1/2) for the stored
-    diagonal entries d of ``rows``, 1 where d = 0 or none is stored."""
-    scale = np.ones(n)
-    size = np.abs(diagonal)
-    scale[rows] = 1.0 / np.sqrt(np.where(size > 0.0, size, 1.0))
-    return scale
 
 
 class SuperLU:

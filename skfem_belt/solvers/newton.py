@@ -225,6 +225,23 @@ def _converged(size, previous, tol):
     return size <= tol or (rate < 0.5 and size * rate / (1.0 - rate) <= tol)
 
 
+# an update this many times the unknowns' scale (belt lengths, unit slopes) says nothing about
+# the solution: the matrix was singular to working precision, its LU's pivots rounded off zero
+# (a belt free to translate moved 4.5e15 m and "converged" in its own rounding)
+UNBOUNDED = 1e6
+
+
+def _unusable(size):
+    """Why an update of ``size`` (max |dx_i| / scale_i) cannot be used, or ""."""
+    if not np.isfinite(size):
+        return "the Newton update is not finite"
+    if size > UNBOUNDED:
+        return (f"the Newton update is {size:.3g} times the unknowns' scale: the tangent matrix "
+                "is singular to working precision (is the belt held against rigid-body "
+                "motion, and is the state not at a critical point?)")
+    return ""
+
+
 def _norm(R):
     """|R|_2 without BLAS (see ``linear._product``: a threaded BLAS dot costs milliseconds
     on a loaded machine)."""
@@ -249,9 +266,10 @@ def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12
         work.iterations += 1
         lu = work.factorize(J)
         dx = work.solve(lu, -R)
-        if not np.all(np.isfinite(dx)):
-            return result(x, False, k, np.inf, "the Newton update is not finite")
         size = float(np.max(np.abs(dx) / scale, initial=0.0))
+        unusable = _unusable(size)
+        if unusable:
+            return result(x, False, k, np.inf, unusable)
         sizes.append(size)
         if _converged(size, previous, settings.tol):
             return result(x + dx, True, k, norm, lu=lu)
@@ -298,10 +316,11 @@ def _newton(evaluate, x0, settings, scale, force_scale, lu, work):
             lu = work.factorize(J)
             updates += 1
         dx = work.solve(lu, -R)
-        if not np.all(np.isfinite(dx)):
-            return result(x, False, k, np.inf, "the Newton update is not finite")
-        x += dx
         size = float(np.max(np.abs(dx) / scale, initial=0.0))
+        unusable = _unusable(size)
+        if unusable:
+            return result(x, False, k, np.inf, unusable)
+        x += dx
         sizes.append(size)
         if _converged(size, previous, settings.tol):
             return result(x, True, k, r, lu=lu)

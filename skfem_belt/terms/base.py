@@ -24,6 +24,7 @@ What a term adds
 Into the ``Accumulator``:
 
     acc.residual[dofs] += force          its generalised force (full DOF indices)
+    acc.add_product(matrix, x, scale)    residual += scale matrix @ x (a constant CSR matrix)
     acc.add(kind, positions, values)     tangent entries at pattern positions, kind "K" (d/dq),
     acc.add_data(kind, data, scale)      "C" (d/dq_t) or "M" (d/dq_tt); a factor of 0 for a kind
                                          means the solver does not want it (``acc.target``)
@@ -57,6 +58,8 @@ capabilities, never by probing attributes.
 from dataclasses import dataclass, replace
 
 import numpy as np
+
+from ..compiled import add_at, add_product, add_scaled
 
 ANALYSES = frozenset({"static", "stationary", "dynamic", "modes"})
 
@@ -150,14 +153,18 @@ class Accumulator:
         """Add values at pattern positions (arrays of the same shape)."""
         data, c = self.target(kind)
         if c != 0.0:
-            data += np.bincount(positions.ravel(), weights=c * np.ravel(values),
-                                minlength=self.nnz + 1)
+            add_at(data, positions.ravel(), np.asarray(values, dtype=float).ravel(), c)
+
+    def add_product(self, matrix, x, scale=1.0):
+        """residual += scale matrix @ x for a CSR matrix over the full DOFs."""
+        if scale != 0.0:
+            add_product(matrix.indptr, matrix.indices, matrix.data, x, scale, self.residual)
 
     def add_data(self, kind, vector, scale=1.0):
         """Add a matrix given as a data vector on the pattern, times ``scale``."""
         data, c = self.target(kind)
         if c * scale != 0.0:
-            data[:self.nnz] += (c * scale) * vector
+            add_scaled(data, vector, c * scale)
 
 
 class Term:

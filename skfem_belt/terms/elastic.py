@@ -43,6 +43,7 @@ class Elastica(Term):
         self.K0 = (np.asarray(self.K0_function(basis.global_coordinates()[0]), dtype=float)
                    if callable(self.K0_function) else float(self.K0_function))
         self.kernel = ElasticKernel(model.tables, model.section, self.K0)
+        self._in_force = (1.0, self.K0)
         self._no_elements = np.zeros((model.mesh.n_elements, 8, 8))
 
     def curvature_factor(self, t, load=1.0):
@@ -56,7 +57,7 @@ class Elastica(Term):
         if t is None:
             return 1.0 - load
         t0, t1 = self.K0_release
-        return float(np.clip((t1 - t) / (t1 - t0), 0.0, 1.0))
+        return min(max((t1 - t) / (t1 - t0), 0.0), 1.0)
 
     def reference_curvature(self, x, t=None):
         """K0 at reference arc lengths x, as in force at time t [1/m]."""
@@ -64,8 +65,11 @@ class Elastica(Term):
         return K0 * self.curvature_factor(t)
 
     def _K0_at(self, t, load=1.0):
+        """K0 in force, the same object while its factor is (the kernel keeps its table)."""
         factor = self.curvature_factor(t, load)
-        return self.K0 if factor == 1.0 else factor * self.K0
+        if factor != self._in_force[0]:
+            self._in_force = (factor, self.K0 if factor == 1.0 else factor * self.K0)
+        return self._in_force[1]
 
     def add(self, model, s, acc):
         q = s.q[:model.n_belt]

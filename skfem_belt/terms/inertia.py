@@ -16,7 +16,7 @@ class BeltInertia(Term):
         self.data = model.pattern.data_of(self.matrix)
 
     def add(self, model, s, acc):
-        acc.residual += self.matrix @ s.a
+        acc.add_product(self.matrix, s.a)
         acc.add_data("M", self.data)
 
     def energies(self, model, q_full, v_full, t):

@@ -48,9 +48,9 @@ class TransportInertia(Term):
     def add(self, model, s, acc):
         if s.v0 == 0.0 and s.dv0 == 0.0:
             return
-        acc.residual += (2.0 * s.v0 * (self.gyroscopic_matrix @ s.v)
-                         + s.v0**2 * (self.stiffness_matrix @ s.q)
-                         + s.dv0 * (self.gyroscopic_matrix @ s.q))
+        acc.add_product(self.gyroscopic_matrix, s.v, 2.0 * s.v0)
+        acc.add_product(self.stiffness_matrix, s.q, s.v0**2)
+        acc.add_product(self.gyroscopic_matrix, s.q, s.dv0)
         acc.add_data("C", self._gyroscopic_data, 2.0 * s.v0)
         acc.add_data("K", self._stiffness_data, s.v0**2)
         acc.add_data("K", self._gyroscopic_data, s.dv0)
