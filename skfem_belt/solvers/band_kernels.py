@@ -4,6 +4,9 @@
   LAPACK's band storage column by column (zeros where the pattern has none): one pass in
   memory order, where numpy's zeros and scatter took two and a random one (on 10,000
   elements 1.5 ms against 3.9 ms; the LU itself takes 7).
+- ``equilibrating``, ``fill_block``, ``schur_complement``, ``small_inverse``: the scale, the
+  border blocks B, C, D, and the border's Schur complement with its inverse; as numpy calls
+  they cost 100 us of every factorisation on the paper's mesh, three times LAPACK's LU there.
 
 Band storage: entry (r, c) of the matrix sits in ``ab[kl + ku + r - c, c]``; the first kl
 rows hold the fill-in of U, which gbtrf zeroes before use.  A compiled gbtrf (LAPACK's
