@@ -147,13 +147,16 @@ def factorize(J):
     (``linear.solver_for``: a bordered band where the pattern allows, else SuperLU)."""
     key = (J.shape, J.nnz, J.indptr.ctypes.data, J.indices.ctypes.data)
     cached = _SOLVERS.get(key)
-    if cached is None or not (np.array_equal(cached[0], J.indptr)
-                              and np.array_equal(cached[1], J.indices)):
+    # a model's matrices share its pattern's index arrays, which never change: the same
+    # objects are the same pattern (comparing them costs 0.1 ms on 10^4 elements)
+    same = cached is not None and cached[0] is J.indptr and cached[1] is J.indices
+    if not same and (cached is None or not (np.array_equal(cached[2], J.indptr)
+                                            and np.array_equal(cached[3], J.indices))):
         if len(_SOLVERS) > 32:
             _SOLVERS.clear()
-        cached = _SOLVERS[key] = (J.indptr.copy(), J.indices.copy(),
+        cached = _SOLVERS[key] = (J.indptr, J.indices, J.indptr.copy(), J.indices.copy(),
                                   solver_for(J.indptr, J.indices, J.shape[0]))
-    solver = cached[2]
+    solver = cached[4]
     try:
         factors = solver.factor(J.data)
     except SingularMatrix as err:
