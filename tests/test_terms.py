@@ -187,3 +187,27 @@ def test_the_wrapped_start_is_stress_free_on_meshes_that_miss_the_tangent_points
     elastica.add(model, state, acc)
     stretch = np.sqrt(g[0] ** 2 + g[1] ** 2)
     assert np.abs(acc.residual).max() < 2.0 * model.section.EA * np.abs(stretch - 1.0).max()
+
+
+def test_the_accumulators_compiled_adds_check_their_shapes():
+    """The adds run loops that do not check indices: a term's wrong shapes are refused with
+    a message, and right ones add what numpy would."""
+    import scipy.sparse as sp
+    acc = Accumulator(6, 10, True, coefficients=(2.0, 0.0, 0.0))
+    positions = np.array([[0, 3], [3, 9]])
+    acc.add("K", positions, np.array([[1.0, 2.0], [3.0, 4.0]]))
+    assert np.array_equal(acc.data["K"][[0, 3, 9]], [2.0, 10.0, 8.0])
+    with pytest.raises(ValueError, match="tangent values of shape"):
+        acc.add("K", positions, np.ones(4))
+    M = sp.random(6, 6, density=0.5, format="csr", random_state=1)
+    x = np.arange(6.0)
+    acc.add_product(M, x, 0.5)
+    assert np.allclose(acc.residual, 0.5 * (M @ x), rtol=1e-15, atol=0.0)
+    with pytest.raises(ValueError, match="CSR matrix of shape"):
+        acc.add_product(M.tocsc(), x)
+    with pytest.raises(ValueError, match="CSR matrix of shape"):
+        acc.add_product(M, np.ones(5))
+    acc.add_data("K", np.ones(10), 3.0)
+    assert acc.data["K"][0] == 8.0 and acc.data["K"][10] == 0.0   # the dump slot untouched
+    with pytest.raises(ValueError, match="a data vector of 10 entries"):
+        acc.add_data("K", np.ones(11))

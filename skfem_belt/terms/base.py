@@ -149,21 +149,35 @@ class Accumulator:
     def wants(self, kind):
         return self.factor[kind] != 0.0
 
+    # the adds run compiled loops, which do not check their indices: the shapes are checked
+    # here, so that a term's mistake is an error rather than memory written out of bounds
+
     def add(self, kind, positions, values):
         """Add values at pattern positions (arrays of the same shape)."""
         data, c = self.target(kind)
         if c != 0.0:
-            add_at(data, positions.ravel(), np.asarray(values, dtype=float).ravel(), c)
+            values = np.asarray(values, dtype=float)
+            if values.shape != positions.shape:
+                raise ValueError(f"tangent values of shape {values.shape} for positions of "
+                                 f"shape {positions.shape}")
+            add_at(data, positions.ravel(), values.ravel(), c)
 
     def add_product(self, matrix, x, scale=1.0):
         """residual += scale matrix @ x for a CSR matrix over the full DOFs."""
         if scale != 0.0:
+            if matrix.format != "csr" or matrix.shape != (self.residual.size, x.size):
+                raise ValueError(f"add_product needs a CSR matrix of shape "
+                                 f"{(self.residual.size, x.size)}, got a {matrix.format} "
+                                 f"matrix of shape {matrix.shape}")
             add_product(matrix.indptr, matrix.indices, matrix.data, x, scale, self.residual)
 
     def add_data(self, kind, vector, scale=1.0):
         """Add a matrix given as a data vector on the pattern, times ``scale``."""
         data, c = self.target(kind)
         if c * scale != 0.0:
+            if vector.shape != (self.nnz,):
+                raise ValueError(f"a data vector of {self.nnz} entries, got shape "
+                                 f"{vector.shape}")
             add_scaled(data, vector, c * scale)
 
 
