@@ -4,35 +4,21 @@ iteration.
 - ``elastica_elements``: the elastica force and tangent of eq 39, element by element and
   point by point, with the formulas of ``elastica.py`` written out for one point (the
   scikit-fem forms of ``forms.py`` stay the source of truth: ``tests/test_kernels.py`` holds
-  the two equal to round-off); ``scatter_elements`` adds element arrays to the system.
+  the two equal to round-off).
+- the accumulator's adds (``terms.base.Accumulator``), into the residual and into the data
+  vector of the model's sparsity pattern (``pattern.Pattern``; index nnz is a dump slot for
+  entries of fixed DOFs), so that no Python runs per element: ``add_at`` element forces and
+  tangent entries at their positions (numpy's bincount makes a pass over all nnz entries
+  for a pulley's one, add.at costs more than a pulley's few entries), ``add_product`` a
+  constant matrix's product (mass, transport) without the temporaries of
+  ``residual += scale * (A @ x)`` (the transport term: 27 -> 13 us on the paper's mesh),
+  ``add_scaled`` a constant matrix's data vector, without numpy's temporary.
 
-They add into the residual and into the data vector of the model's sparsity pattern
-(``pattern.Pattern``; index nnz is a dump slot for entries of fixed DOFs), scaled by the
-Jacobian coefficient of their kind, so no Python runs per element.  The accumulator's adds
-(``terms.base.Accumulator``) are loops here too: ``add_product`` a constant matrix's product
-(mass, transport) into a residual, where scipy's costs 6-10 us of call overhead, several
-times the arithmetic on the paper's mesh; ``add_at`` a term's tangent entries at their
-positions, where numpy's add.at and bincount cost more than a pulley's few entries;
-``add_scaled`` a constant matrix's data vector, without numpy's temporary.  Local element
-DOFs are ordered (function k, component c) -> 2 k + c.  The roll contact's loops are in
+Local element DOFs are ordered (function k, component c) -> 2 k + c.  The roll contact's loops are in
 ``contact_kernels.py``, the band solver's in ``solvers/band_kernels.py``.
 """
 import numpy as np
 from numba import njit
-
-
-@njit(cache=True)
-def scatter_elements(dofs, fe, residual, positions, ke, data, c, jacobian):
-    """residual[dofs] += fe and data[positions] += c ke, element by element."""
-    nel = fe.shape[0]
-    for e in range(nel):
-        for i in range(8):
-            residual[dofs[e, i]] += fe[e, i]
-    if jacobian and c != 0.0:
-        for e in range(nel):
-            for i in range(8):
-                for j in range(8):
-                    data[positions[e, i, j]] += c * ke[e, i, j]
 
 
 @njit(cache=True)

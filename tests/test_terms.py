@@ -207,6 +207,11 @@ def test_the_accumulators_compiled_adds_check_their_shapes():
         acc.add_product(M.tocsc(), x)
     with pytest.raises(ValueError, match="CSR matrix of shape"):
         acc.add_product(M, np.ones(5))
+    before = acc.residual.copy()
+    acc.add_element_forces(np.array([[0, 1], [1, 5]]), np.array([[1.0, 2.0], [3.0, 4.0]]))
+    assert np.allclose(acc.residual - before, [1.0, 5.0, 0.0, 0.0, 0.0, 4.0], rtol=0, atol=1e-14)
+    with pytest.raises(ValueError, match="element forces of shape"):
+        acc.add_element_forces(np.array([[0, 1]]), np.ones(3))
     acc.add_data("K", np.ones(10), 3.0)
     assert acc.data["K"][0] == 8.0 and acc.data["K"][10] == 0.0   # the dump slot untouched
     with pytest.raises(ValueError, match="a data vector of 10 entries"):

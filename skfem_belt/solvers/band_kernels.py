@@ -6,7 +6,8 @@
   elements 1.5 ms against 3.9 ms; the LU itself takes 7).
 - ``equilibrating``, ``fill_block``, ``schur_complement``, ``small_inverse``: the scale, the
   border blocks B, C, D, and the border's Schur complement with its inverse; as numpy calls
-  they cost 100 us of every factorisation on the paper's mesh, three times LAPACK's LU there.
+  they took about 90 of the 131 us of a factorisation on the paper's mesh (fill_band and
+  LAPACK's LU: 33 us), compiled the factorisation takes 68 us.
 
 Band storage: entry (r, c) of the matrix sits in ``ab[kl + ku + r - c, c]``; the first kl
 rows hold the fill-in of U, which gbtrf zeroes before use.  A compiled gbtrf (LAPACK's

@@ -24,6 +24,7 @@ What a term adds
 Into the ``Accumulator``:
 
     acc.residual[dofs] += force          its generalised force (full DOF indices)
+    acc.add_element_forces(dofs, fe)     element force arrays (nel, 8) at DOFs (nel, 8)
     acc.add_product(matrix, x, scale)    residual += scale matrix @ x (a constant CSR matrix)
     acc.add(kind, positions, values)     tangent entries at pattern positions, kind "K" (d/dq),
     acc.add_data(kind, data, scale)      "C" (d/dq_t) or "M" (d/dq_tt); a factor of 0 for a kind
@@ -161,6 +162,15 @@ class Accumulator:
                 raise ValueError(f"tangent values of shape {values.shape} for positions of "
                                  f"shape {positions.shape}")
             add_at(data, positions.ravel(), values.ravel(), c)
+
+    def add_element_forces(self, element_dofs, forces):
+        """residual[element_dofs] += forces for element arrays (nel, 8) at their full DOF
+        indices (nel, 8); a DOF shared by elements gets the sum."""
+        forces = np.asarray(forces, dtype=float)
+        if forces.shape != element_dofs.shape:
+            raise ValueError(f"element forces of shape {forces.shape} for element DOFs of "
+                             f"shape {element_dofs.shape}")
+        add_at(self.residual, element_dofs.ravel(), forces.ravel(), 1.0)
 
     def add_product(self, matrix, x, scale=1.0):
         """residual += scale matrix @ x for a CSR matrix over the full DOFs."""

@@ -22,7 +22,7 @@ class MaterialDamping(Term):
     def add(self, model, s, acc):
         n = model.n_belt
         fd, Kd, Cd = self.element_arrays(model, s.q[:n], s.v[:n], s.v0, acc.jacobian)
-        acc.residual[:n] += model.tables.gather(fd, n)
+        acc.add_element_forces(model.tables.element_dofs, fd)
         if acc.jacobian:
             acc.add("K", model.element_positions, Kd)
             acc.add("C", model.element_positions, Cd)

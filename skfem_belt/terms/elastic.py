@@ -7,7 +7,6 @@ Assembled by the compiled kernel (``assembly = "fast"``) or by the scikit-fem fo
 import numpy as np
 
 from .. import forms
-from ..compiled import scatter_elements
 from ..kernels import ElasticKernel
 from .base import Term
 
@@ -44,7 +43,6 @@ class Elastica(Term):
                    if callable(self.K0_function) else float(self.K0_function))
         self.kernel = ElasticKernel(model.tables, model.section, self.K0)
         self._in_force = (1.0, self.K0)
-        self._no_elements = np.zeros((model.mesh.n_elements, 8, 8))
 
     def curvature_factor(self, t, load=1.0):
         """How much of the reference curvature K0 is in force at time t.  A steady evaluation
@@ -72,14 +70,10 @@ class Elastica(Term):
         return self._in_force[1]
 
     def add(self, model, s, acc):
-        q = s.q[:model.n_belt]
-        fe, Ke = self.element_arrays(model, q, acc.jacobian, s.t, s.load)
-        data, c = acc.target("K")
-        jac = acc.jacobian and Ke is not None
-        scatter_elements(model.tables.element_dofs, np.ascontiguousarray(fe), acc.residual,
-                         model.element_positions,
-                         np.ascontiguousarray(Ke) if jac else self._no_elements,
-                         data if jac else self._no_elements[0, 0], c, jac)
+        fe, Ke = self.element_arrays(model, s.q[:model.n_belt], acc.jacobian, s.t, s.load)
+        acc.add_element_forces(model.tables.element_dofs, fe)
+        if Ke is not None:
+            acc.add("K", model.element_positions, Ke)
 
     def element_arrays(self, model, q, jacobian, t=None, load=1.0):
         """Element forces (nel, 8) and tangents (nel, 8, 8) or None at belt DOFs q."""

@@ -249,9 +249,7 @@ class FormTerm(Term):
 
     def add(self, model, s, acc):
         w = self._w(s.q, s.v, s.t, s.v0)
-        acc.residual[:self.n_belt] += np.bincount(
-            self.element_dofs.ravel(), weights=self.element["force"](w).ravel(),
-            minlength=self.n_belt)
+        acc.add_element_forces(model.tables.element_dofs, self.element["force"](w))
         if acc.wants("K"):
             acc.add("K", model.element_positions, self._derivative("tangent", w, "r", s.q, 1.0))
         if self.velocity_dependent and acc.wants("C"):
