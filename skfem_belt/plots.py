@@ -16,9 +16,22 @@ from .output import label
 ROUND_OFF = 1e-8
 
 
-def _figure(rows, width=7.0, row_height=2.2):
+# margins [in] that hold the tick labels and axis labels: ticks print at most 7 characters
+# (``ticklabel_format`` below), and a layout fitted to the text (``tight_layout``) would draw
+# each figure once more, 0.3 s of the 0.45 s that a run's two plots take
+LEFT, RIGHT, BOTTOM, TOP, GAP = 0.95, 0.2, 0.5, 0.5, 0.12
+
+
+def _figure(rows, width=7.0, row_height=2.2, titled_rows=False):
+    """A figure of ``rows`` axes above each other, sharing x; ``titled_rows``: room for a
+    title above every axes."""
     from matplotlib.figure import Figure
-    fig = Figure(figsize=(width, row_height * rows + 0.6))
+    height = row_height * rows + 0.6
+    fig = Figure(figsize=(width, height))
+    gap = GAP + (0.3 if titled_rows else 0.0)
+    axes_height = (height - BOTTOM - TOP - (rows - 1) * gap) / rows
+    fig.subplots_adjust(left=LEFT / width, right=1.0 - RIGHT / width, bottom=BOTTOM / height,
+                        top=1.0 - TOP / height, hspace=gap / axes_height)
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     for ax in axes:
         ax.grid(True, alpha=0.3)
@@ -29,7 +42,6 @@ def _figure(rows, width=7.0, row_height=2.2):
 
 
 def _save(fig, path):
-    fig.tight_layout()
     fig.savefig(path, dpi=120)
 
 
@@ -69,7 +81,7 @@ def plot_modes(path, rows):
     v0, mode = np.asarray(rows["v0"]), np.asarray(rows["mode"])
     omega = np.asarray(rows["omega"])
     growth = significant_growth(omega, rows["growth"])
-    fig, (ax1, ax2) = _figure(2, width=6.0, row_height=2.7)
+    fig, (ax1, ax2) = _figure(2, width=6.0, row_height=2.7, titled_rows=True)
     for k in np.unique(mode):
         sel = mode == k
         ax1.plot(v0[sel], omega[sel], "o-", ms=3, label=f"mode {int(k)}")
