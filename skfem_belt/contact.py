@@ -36,8 +36,8 @@ state satisfies the law as written.  A slipping point of the vector law keeps th
 of its slip within a pass (mu |F_N| (v_roll - v_c) / |v_roll - v_c| is singular where the
 relative velocity vanishes, which Newton's iterates may cross); the direction is part of its
 branch, updated between passes (and a slip that turned by more than 90 degrees sticks).  Candidates: only pulleys whose centre lies within
-R + H + margin of a point are checked (a k-d tree over pulley centres, kept while nothing
-moved more than a quarter of the margin).  The law itself runs compiled, pair by pair
+R + H + margin of a point are checked (a list kept while nothing moved more than a quarter
+of the margin).  The law itself runs compiled, pair by pair
 (``contact_kernels.roll_contact``); ``contact_law.py`` is the same law in numpy, to read.
 """
 from contextlib import contextmanager
@@ -145,18 +145,15 @@ class RollContact(Term):
                 return cached[2], cached[3]
         local = q_full[self.dofs].reshape(-1, 4, 2)
         centreline = np.einsum("pk,pkc->pc", self.shapes[:, 0], local)
-        margin = 1.5 * self.margin
-        from scipy.spatial import cKDTree      # here: scipy.spatial costs 0.05 s at import
-        near = cKDTree(state.center).query_ball_point(centreline, state.radius.max() + margin)
-        counts = np.fromiter((len(n) for n in near), dtype=np.int64, count=len(near))
-        point = np.repeat(np.arange(len(centreline)), counts)
-        pulley = (np.concatenate([np.asarray(n, dtype=np.int64) for n in near]) if point.size
-                  else np.zeros(0, dtype=np.int64))
-        dist = np.hypot(*(centreline[point] - state.center[pulley]).T)
-        close = dist <= state.radius[pulley] + margin
+        # every point against every pulley: a drive has a few pulleys, and this is 0.3 ms on
+        # 2 x 20,000 pairs where a k-d tree's ball query took 14 ms (its Python lists)
+        gap = np.hypot(centreline[:, None, 0] - state.center[None, :, 0],
+                       centreline[:, None, 1] - state.center[None, :, 1])
+        gap -= state.radius
+        point, pulley = np.nonzero(gap <= 1.5 * self.margin)
         # the centres are not copied: ``Pulleys.state`` makes new arrays when they move
-        self._verlet = (state.center, q_full[:self.n_belt].copy(), point[close], pulley[close])
-        return point[close], pulley[close]
+        self._verlet = (state.center, q_full[:self.n_belt].copy(), point, pulley)
+        return point, pulley
 
     def _evaluate(self, q_full, v_full, t, v0, conditions=None, active=None):
         """(point, pulley, out, state) of the pairs in contact by the law (or the frozen

@@ -457,6 +457,38 @@ def test_torque_and_force_on_pulleys_by_virtual_rigid_motions():
 
 # ---- candidate search ----------------------------------------------------------------------
 
+def test_candidates_are_the_pairs_within_the_margin_and_kept_while_nothing_moved_far():
+    """The candidate pairs are every (point, pulley) pair whose centreline point lies within
+    R + 1.5 margin of the centre (computed here from the mesh); the list is kept for a
+    belt moved by 1 % of the margin and made again, for the moved belt, after 30 %."""
+    model, q, v, a, t = moving_state("ale")
+    contact = contact_term(model)
+    mesh = model.mesh
+    x = (mesh.element_start[:, None] + mesh.element_length[:, None]
+         * np.array(RollContact.POINTS)).ravel()
+
+    def by_distance(q_full):
+        r, = mesh.evaluate(q_full[:model.n_belt], x, 0)
+        state = contact.pulleys.state(q_full, np.zeros(model.n_full), t)
+        distance = np.hypot(r[0][:, None] - state.center[:, 0], r[1][:, None] - state.center[:, 1])
+        return np.nonzero(distance - state.radius <= 1.5 * contact.margin), state
+
+    q_full = model.expand(q)
+    expected, state = by_distance(q_full)
+    found = contact._candidates(q_full, state)
+    assert 0 < found[0].size < len(x) * contact.n_pulleys
+    assert all(np.array_equal(f, e) for f, e in zip(found, expected))
+    for fraction, kept in ((0.01, True), (0.3, False)):
+        moved = q_full.copy()
+        moved[mesh.nodal_dofs[1]] += fraction * contact.margin        # the belt up, rigidly
+        expected, state = by_distance(moved)
+        again = contact._candidates(moved, state)
+        assert (again[0] is found[0]) == kept
+        if not kept:
+            assert all(np.array_equal(f, e) for f, e in zip(again, expected))
+            assert not np.array_equal(again[0], found[0])
+
+
 def test_far_away_pulleys_change_nothing():
     """The paper's drive with 40 more (driven, so DOF-free) pulleys 2-10 m away, not in the
     belt's path: residual, Jacobian, branches and the two pulleys' torques are the same to
