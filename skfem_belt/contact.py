@@ -145,8 +145,8 @@ class RollContact(Term):
                 return cached[2], cached[3]
         local = q_full[self.dofs].reshape(-1, 4, 2)
         centreline = np.einsum("pk,pkc->pc", self.shapes[:, 0], local)
-        # every point against every pulley: a drive has a few pulleys, and this is 0.3 ms on
-        # 2 x 20,000 pairs where a k-d tree's ball query took 14 ms (its Python lists)
+        # every point against every pulley: a drive has a few pulleys, and this is 1.7 ms on
+        # 2 x 20,000 pairs where a k-d tree's ball query took 20 ms (its Python lists)
         gap = np.hypot(centreline[:, None, 0] - state.center[None, :, 0],
                        centreline[:, None, 1] - state.center[None, :, 1])
         gap -= state.radius
