@@ -37,8 +37,9 @@ the element and 0 beyond is in the finite element space: Galerkin orthogonality)
    slopes of the smoothest parabola through each node's mean value and two neighbours'
    (``nodal_slopes``: of the three stencils, the one with the smallest second divided
    difference, as ENO reconstructions choose, so that a slope is not averaged across the
-   kink of N where the friction reverses); the indicator is max |N* - N_h| over the element,
-   sampled at ``SAMPLES`` + 1 points.
+   kink of N where the friction reverses; at a node that holds the kink itself each element
+   takes its own side's slope); the indicator is max |N* - N_h| over the element, sampled at
+   ``SAMPLES`` + 1 points.
 
 Why not the element's own equilibrium inside it (N*' = -f . t + Q kappa from the recovered
 density, or n* = n_a - int f projected on the discrete tangent): measured, it follows what
@@ -51,14 +52,13 @@ Measured effectivity (estimate / true error; ``tests/test_adapt.py``,
 ``benchmarks/reports/adaptive.md``): 1.00 on the cantilever under a tip moment and under a tip
 load (exact solutions, 8-64 elements, also where locking puts N_h off by 100 times N); on the
 paper's drive against 630 elements, loaded by 3 N m and by 1 N m, see the report for each
-mesh.  Where it leaves [1/3, 3]:
+mesh (0.28-2.8 on the 92 meshes of the 3 N m drive; before the one-sided slopes at kinks up
+to 3.75, where the friction reverses just before the belt leaves the driver and N' jumps by
+about 1000 N/m on a node of 5 mm elements).  Where it leaves [1/3, 3]:
 
-- the element that holds the friction reversal just before the belt leaves the driver (N'
-  jumps by about 1000 N/m within 2-3 mm): a kink at a node or inside an element that no
-  interpolant of nodal values follows exactly; conservative there (up to 3.8x);
 - meshes whose stick/slip transition on the driver sits a few millimetres off (uniform 8 mm
-  elements: 0.28): N_h is off along the whole slip zone by the shift times N', but locally
-  in equilibrium, which no local indicator sees (pollution).
+  elements: 0.28, the one mesh of 92): N_h is off along the whole slip zone by the shift
+  times N', but locally in equilibrium, which no local indicator sees (pollution).
 
 The contact pressure gets an indicator of its resolution (``pressure``, [Pa]): the same
 interpolant of its own nodal values against the pressure itself, reported with each level's
@@ -76,6 +76,12 @@ from .terms.elastic import Elastica
 from .terms.loads import NodalLoads
 
 SAMPLES = 16            # points per element where N* - N_h is compared
+# a node holds a kink of the field where its centred stencil's second divided difference is
+# this many times both one-sided ones' (a smooth field: all three about equal).  On the 92
+# meshes of the paper's drive (benchmarks/adaptive.py) 3 to 4 give the same three friction
+# reversals (effectivity 3.7 -> 1.8-2.0) and a range 0.28-2.8; 8 finds none of them; 2 finds
+# kinks where there are none (3.6 on the 14 mm / 35 mm mesh)
+KINK = 4.0
 # moments of a linear load density (value a at s = 0, b at s = 1) against the Hermite shape
 # functions of eqs 11-13, per element length h (values H0, H2) and h^2 (slopes H1, H3):
 # rows H0, H1, H2, H3, columns a, b; e.g. int_0^1 (1 - s) s (1 - s)^2 ds = 1/20
@@ -179,7 +185,14 @@ def nodal_slopes(mesh, values):
     the stencils (i-2, i-1, i), (i-1, i, i+1) and (i, i+1, i+2), the one with the smallest
     second divided difference (ENO, essentially non-oscillatory; the centred one on a tie,
     only those inside an open belt), so that a slope is not averaged across a kink of the
-    field next to its node (the friction reversals in the wraps)."""
+    field next to its node (the friction reversals in the wraps).
+
+    Returns two arrays, the slope each node gives the element that ends there and the one
+    that starts there: equal, but at a node that holds a kink itself, where the centred
+    stencil is ``KINK`` times rougher than both one-sided ones, each element takes its own
+    side's (a single slope there, either side's, makes the interpolant of the other element
+    overshoot the V of N where the friction reverses: the estimate was 3.7 times the true
+    error on 5 mm elements)."""
     x = mesh.x
     if mesh.closed:                          # two nodes of the neighbouring laps on each side
         x = np.concatenate((x[-2:] - mesh.length, x, x[:2] + mesh.length))
@@ -196,8 +209,10 @@ def nodal_slopes(mesh, values):
         d012 = (d12 - d01) / (x2 - x0)
         slopes.append(d01 + d012 * (2 * x[node] - x0 - x1))
         roughness.append(np.where(np.isnan(d012), np.inf, np.abs(d012)))
-    choice = np.argmin(np.array(roughness), axis=0)
-    return np.choose(choice, slopes)
+    centred, behind, ahead = roughness
+    smoothest = np.choose(np.argmin(np.array(roughness), axis=0), slopes)
+    kink = np.isfinite(behind) & np.isfinite(ahead) & (centred > KINK * np.maximum(behind, ahead))
+    return np.where(kink, slopes[1], smoothest), np.where(kink, slopes[2], smoothest)
 
 
 def nodal_mean(mesh, start_values, end_values):
@@ -215,8 +230,9 @@ def nodal_mean(mesh, start_values, end_values):
 
 def recovery_indicator(mesh, start_values, end_values, field, samples=SAMPLES):
     """max |F* - F| per element of a field ``field(x)`` (values at reference arc lengths),
-    F* the C1 cubic Hermite interpolant of the recovered values at each element's first and
-    last node with the ``nodal_slopes`` of their nodal means."""
+    F* the cubic Hermite interpolant of the recovered values at each element's first and
+    last node with the ``nodal_slopes`` of their nodal means: C1, but where a node holds a
+    kink, each element with its own side's slope."""
     if mesh.n_nodes < 3:
         raise ValueError("an error estimate needs at least three nodes")
     h = mesh.element_length
@@ -226,12 +242,12 @@ def recovery_indicator(mesh, start_values, end_values, field, samples=SAMPLES):
     if mesh.closed:
         x = np.mod(x - mesh.x[0], mesh.length) + mesh.x[0]
     values = field(x.ravel()).reshape(x.shape)
-    slopes = nodal_slopes(mesh, nodal_mean(mesh, start_values, end_values))
+    as_end, as_start = nodal_slopes(mesh, nodal_mean(mesh, start_values, end_values))
     start = np.arange(mesh.n_elements)
     end = (start + 1) % mesh.n_nodes
     H = hermite_shape(s[None, :], h[:, None])[0]
-    recovered = (start_values[:, None] * H[0] + slopes[start, None] * H[1]
-                 + end_values[:, None] * H[2] + slopes[end, None] * H[3])
+    recovered = (start_values[:, None] * H[0] + as_start[start, None] * H[1]
+                 + end_values[:, None] * H[2] + as_end[end, None] * H[3])
     return np.abs(recovered - values).max(axis=1)
 
 
