@@ -518,13 +518,15 @@ def write_report(path, png, info, stationary, verdict, dynamic, statics, quadrat
     failed = [r for r in stationary["rows"] if r["failure"]]
     out += ["", f"Effectivity over all {eff.size} solved meshes: {eff.min():.2f} - "
             f"{eff.max():.2f} (median {np.median(eff):.2f}); outside [1/3, 3]: "
-            + (", ".join(outside) or "none") + ".  Above 3: the element holding the kink "
-            "of N where the friction reverses before the belt leaves the driver, which no "
-            "interpolant of nodal values follows exactly.  Below 1/3: the stick/slip "
-            "transition on the driver a few millimetres off (the discrete contact decides "
-            "stick or slip at two points per element), N_h off along the slip zone by that "
-            "shift times N' but in equilibrium with its own contact forces, which no local "
-            "indicator sees (skfem_belt/estimate.py)."
+            + (", ".join(outside) or "none") + "."
+            + ("  Above 3: the element holding a kink of N (where the friction reverses "
+               "before the belt leaves the driver) inside it, which no interpolant of nodal "
+               "values follows exactly." if np.any(eff > 3) else "")
+            + ("  Below 1/3: the stick/slip transition on the driver a few millimetres off "
+               "(the discrete contact decides stick or slip at two points per element), N_h "
+               "off along the slip zone by that shift times N' but in equilibrium with its "
+               "own contact forces, which no local indicator sees (skfem_belt/estimate.py)."
+               if np.any(eff < 1 / 3) else "")
             + (f"  {len(failed)} fixed meshes found no drift-free steady state (their Newton "
                "solve from the static state failed: " + ", ".join(r["label"] for r in failed)
                + ")." if failed else ""), ""]
