@@ -147,10 +147,10 @@ class RollContact(Term):
         centreline = np.einsum("pk,pkc->pc", self.shapes[:, 0], local)
         # every point against every pulley: a drive has a few pulleys, and this is 1.7 ms on
         # 2 x 20,000 pairs where a k-d tree's ball query took 20 ms (its Python lists)
-        gap = np.hypot(centreline[:, None, 0] - state.center[None, :, 0],
-                       centreline[:, None, 1] - state.center[None, :, 1])
-        gap -= state.radius
-        point, pulley = np.nonzero(gap <= 1.5 * self.margin)
+        clearance = np.hypot(centreline[:, None, 0] - state.center[None, :, 0],
+                             centreline[:, None, 1] - state.center[None, :, 1])
+        clearance -= state.radius
+        point, pulley = np.nonzero(clearance <= 1.5 * self.margin)
         # the centres are not copied: ``Pulleys.state`` makes new arrays when they move
         self._verlet = (state.center, q_full[:self.n_belt].copy(), point, pulley)
         return point, pulley

@@ -79,8 +79,8 @@ SAMPLES = 16            # points per element where N* - N_h is compared
 # a node holds a kink of the field where its centred stencil's second divided difference is
 # this many times both one-sided ones' (a smooth field: all three about equal).  On the 92
 # meshes of the paper's drive (benchmarks/adaptive.py) 3 to 4 give the same three friction
-# reversals (effectivity 3.7 -> 1.8-2.0) and a range 0.28-2.8; 8 finds none of them; 2 finds
-# kinks where there are none (3.6 on the 14 mm / 35 mm mesh)
+# reversals (effectivity 3.7 -> 1.8-2.0) and a range 0.28-2.8; 8 finds none of them; 2 raises
+# the 14 mm / 35 mm mesh from 2.3 to 3.6
 KINK = 4.0
 # moments of a linear load density (value a at s = 0, b at s = 1) against the Hermite shape
 # functions of eqs 11-13, per element length h (values H0, H2) and h^2 (slopes H1, H3):

@@ -17,8 +17,8 @@ ROUND_OFF = 1e-8
 
 
 # margins [in] that hold the tick labels and axis labels: ticks print at most 7 characters
-# (``ticklabel_format`` below), and a layout fitted to the text (``tight_layout``) would draw
-# each figure once more, 0.3 s of the 0.45 s that a run's two plots take
+# (``ticklabel_format`` below); a layout fitted to the text (``tight_layout``) draws each
+# figure once more: a run's two plots took 0.44-0.59 s with it, 0.34-0.44 s without
 LEFT, RIGHT, BOTTOM, TOP, GAP = 0.95, 0.2, 0.5, 0.5, 0.12
 
 
