@@ -35,9 +35,10 @@ convergence and solves again if they changed (see ``solvers.newton``), so the co
 state satisfies the law as written.  A slipping point of the vector law keeps the direction
 of its slip within a pass (mu |F_N| (v_roll - v_c) / |v_roll - v_c| is singular where the
 relative velocity vanishes, which Newton's iterates may cross); the direction is part of its
-branch, updated between passes (and a slip that turned by more than 90 degrees sticks).  Candidates: only pulleys whose centre lies within
-R + H + margin of a point are checked (a list kept while nothing moved more than a quarter
-of the margin).  The law itself runs compiled, pair by pair
+branch, updated between passes (and a slip that turned by more than 90 degrees sticks).
+Candidates: only the (point, pulley) pairs whose centreline point lies within R + 1.5 margin
+of the centre are run (margin: H plus the longest element by default; a list kept while
+nothing moved more than a quarter of the margin).  The law itself runs compiled, pair by pair
 (``contact_kernels.roll_contact``); ``contact_law.py`` is the same law in numpy, to read.
 """
 from contextlib import contextmanager

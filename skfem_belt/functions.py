@@ -37,8 +37,6 @@ class PiecewiseLinear:
             cumulative = np.concatenate(([0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(t))))
         else:
             cumulative = np.zeros(1)
-        object.__setattr__(self, "_t", t)
-        object.__setattr__(self, "_y", y)
         object.__setattr__(self, "_cumulative", cumulative)
 
     @classmethod
@@ -74,12 +72,12 @@ class PiecewiseLinear:
 
     def _antiderivative(self, t):
         """Integral from times[0] to t (constant extension on both sides)."""
-        tt, y = self._t, self._y
+        tt, y = self.times, self.values
         if t <= tt[0]:
             return y[0] * (t - tt[0])
         if t >= tt[-1]:
             return self._cumulative[-1] + y[-1] * (t - tt[-1])
-        k = bisect_right(self.times, t) - 1
+        k = bisect_right(tt, t) - 1
         yt = y[k] + (y[k + 1] - y[k]) * (t - tt[k]) / (tt[k + 1] - tt[k])
         return self._cumulative[k] + 0.5 * (y[k] + yt) * (t - tt[k])
 

@@ -70,9 +70,9 @@ class Pattern:
         return self.scatter(self.positions(coo.row, coo.col), coo.data)
 
     def matrix(self, data):
-        """The CSR matrix of a data vector (nnz floats).  Like scipy's constructor it shares
-        the pattern's index arrays; it copies a template instead, whose checks of them
-        scipy's constructor would repeat (17 us of the 2 us here, in every iteration)."""
+        """The CSR matrix of a data vector (nnz floats), sharing the pattern's index arrays:
+        a copy of a template, as scipy's constructor would check the index arrays again in
+        every iteration (17 us, against 2 us for the copy)."""
         if data.shape != (self.nnz,):
             raise ValueError(f"a data vector of {self.nnz} entries, got shape {data.shape}")
         matrix = copy.copy(self._template)

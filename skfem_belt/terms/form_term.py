@@ -148,7 +148,7 @@ class FormTerm(Term):
         mesh = model.mesh
         self.batch = BasisBatch(mesh.basis)
         self.n_belt = model.n_belt
-        self.element_dofs = mesh.element_dofs.T                     # (nel, 8), local order
+        self.element_dofs = model.tables.element_dofs               # (nel, 8), local order
         self.constants = dict(EA=model.section.EA, EI=model.section.EI,
                               rhoA=model.section.rhoA, **self.parameters)
         self.r0 = self.batch.constant(
@@ -249,7 +249,7 @@ class FormTerm(Term):
 
     def add(self, model, s, acc):
         w = self._w(s.q, s.v, s.t, s.v0)
-        acc.add_element_forces(model.tables.element_dofs, self.element["force"](w))
+        acc.add_element_forces(self.element_dofs, self.element["force"](w))
         if acc.wants("K"):
             acc.add("K", model.element_positions, self._derivative("tangent", w, "r", s.q, 1.0))
         if self.velocity_dependent and acc.wants("C"):
