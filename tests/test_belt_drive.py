@@ -641,10 +641,11 @@ def test_stationary_drive_with_the_vector_friction_law(stationary_vector, statio
     assert driven["omega"] > stationary.summary["pulleys"]["driven"]["omega"] + 5e-3
 
 
-def test_stationary_drive_that_one_pass_does_not_settle_is_reached_by_continuation(tmp_path):
-    """One active-set pass does not settle the stick/slip branches of this drive straight
-    (three do): the analysis reaches the same state through a softer contact penalty, raised
-    back to the scene's (``solvers.continuation``), and says so in summary.json."""
+def test_stationary_drive_is_reached_straight_with_one_active_set_pass(tmp_path):
+    """One active-set pass does not settle the stick/slip branches of this drive (three do):
+    the semi-smooth finish settles them, and the state is the one three passes reach, with
+    no continuation.  (Before the finish's line search measured its progress in the Newton
+    correction rather than |R|, one pass needed the penalty's continuation here.)"""
     omegas = {}
     for passes in (1, 3):
         data = stationary_scene_data()
@@ -652,10 +653,7 @@ def test_stationary_drive_that_one_pass_does_not_settle_is_reached_by_continuati
         summary = sb.run(sb.Scene.from_dict(data), out=tmp_path / str(passes)).summary
         omegas[passes] = summary["pulleys"]["driven"]["omega"]
         assert summary["pulleys"]["driven"]["torque"] == pytest.approx(2.0, rel=1e-6)
-    assert summary.get("continuation") is None                 # three passes: straight
-    one = json.loads((tmp_path / "1" / "summary.json").read_text())
-    coefficient, values = next(iter(one["continuation"].items()))
-    assert values[-1] == data["contact"][coefficient] and values[0] < values[-1]
+        assert summary.get("continuation") is None
     assert omegas[1] == pytest.approx(omegas[3], abs=1e-9)
 
 

@@ -60,8 +60,11 @@ def test_stats_add_up_and_the_steps_are_the_closed_form():
     assert stats.rejected_steps == 0 and stats.rejections == {}
     assert w.iterations == observed["iterations"].sum() > 0
     assert w.factorizations <= w.jacobians <= w.evaluations
-    # every iteration solves once; so does the initial acceleration
-    assert w.solves == w.iterations + 1
+    # linear: every step takes one iteration, and the simplified Newton correction with its
+    # factors (one more solve) ends it; the initial acceleration factorises and solves once
+    assert w.iterations == stats.steps
+    assert w.factorizations == w.iterations + 1
+    assert w.solves == w.iterations + stats.steps + 1
     assert_times_add_up(stats)
     x, v = cayley(np.diff(np.concatenate(([0.0], observed["t"]))))
     assert np.abs(sol.q - x).max() < 1e-10 and np.abs(sol.v - v).max() < 1e-10

@@ -8,7 +8,8 @@ the mesh: v0 in summary.json is that speed, v0_prescribed the scene's.  The vect
 law (eq 49 as written) starts from the tangential law's steady state.  A drive that does not
 converge so, below the load that friction transmits, is solved with a softer contact law and
 stiffened back (``solvers.continuation``; summary.json's "continuation" names the coefficient
-and its values).
+and its values).  Above that load a steady state may exist all the same, a stall (the loaded
+pulley held still by its load, the driver slipping under the belt): ``stalled`` refuses it.
 """
 from dataclasses import dataclass
 
@@ -129,10 +130,17 @@ def _steady_drive(scene, model, v0, settings, info, progress):
                                               start=(state.z, state.v0))
         return SteadyDrive(z, v_steady, state.newton_iterations + count, state.warning)
 
+    def solved(state):
+        stall = stalled(model, state.z, static.final if static is not None else state.z,
+                        contact)
+        if stall:
+            return state.z, info, stall
+        return _solved(state, v0, info)
+
     static = None
     try:
         static, warning = resolved_static(model, load_steps, settings, progress)
-        return _solved(steady_from(static, warning), v0, info)
+        return solved(steady_from(static, warning))
     except SolverError as err:
         failure = err
     if static is not None:
@@ -152,7 +160,7 @@ def _steady_drive(scene, model, v0, settings, info, progress):
             except SolverError:
                 continue
             info["continuation"] = {name: values}
-            return _solved(state, v0, info)
+            return solved(state)
     if static is None:
         path = failure.last
         info["newton_iterations"] = path.newton_iterations
@@ -267,6 +275,32 @@ def gross_slip(model, z_static, contact):
                     f"pretension {pretension:.3g} N): the belt slips on "
                     f"{drive.pulleys[weakest].name}")
     return None
+
+
+def stalled(model, z, z_static, contact):
+    """The message for a steady state in which a loaded pulley stands (nearly) still, or "".
+
+    A load torque opposes the rotation, T omega / hypot(omega, omega_regularization): above
+    what friction transmits the drive has a steady state all the same, the loaded pulley
+    held by its load at |omega| within a few omega_regularization and the driver slipping
+    under the belt.  That is a stall, not the drive the scene asks for: its numbers are those
+    of the regularisation.  A pulley stalls here when its load is below 99 % of its own."""
+    drive = model.term_of(Pulleys)
+    if drive is None:
+        return ""
+    q, v = model.split_stationary(z)
+    omega = drive.state(model.expand(q), model.expand_rate(v), None,
+                        model.conditions()).omega
+    for k, pulley in enumerate(drive.pulleys):
+        if pulley.load_torque is None or pulley.load_torque.final == 0.0:
+            continue
+        realised = abs(omega[k]) / np.hypot(omega[k], pulley.omega_regularization)
+        if realised < 0.99:
+            capstan = gross_slip(model, z_static, contact)
+            return (f"the drive stalls: {pulley.name} stands still (omega = {omega[k]:.2g} "
+                    f"rad/s, {realised:.0%} of its load torque)" + (f"; {capstan}" if capstan
+                                                                  else ""))
+    return ""
 
 
 def _from_start(scene, model, v0, start, settings, info):

@@ -8,8 +8,9 @@ Three refinements over the textbook iteration:
   other branches, they are updated and Newton runs again, at most ``max_passes`` times (a
   primal-dual active-set strategy).  If the branches still change after that (points at
   the kinks of a continuous law pushing each other across), a semi-smooth Newton iteration
-  on the law itself finishes the solve, with a backtracking line search on |R| against the
-  cycling that plain semi-smooth Newton is prone to.
+  on the law itself finishes the solve, with a backtracking line search (Deuflhard's
+  restricted monotonicity test on the Newton correction) against the cycling that plain
+  semi-smooth Newton is prone to.
 
 - ``max_jacobians``: after that many Jacobian updates in one solve the last factorisation is
   kept (a chord iteration).  Piecewise-smooth laws (contact on/off, stick/slip) can make full
@@ -44,7 +45,9 @@ class NewtonSettings:
     The error left after an update is estimated from the last two updates (see ``_newton``):
     with the consistent tangent Newton converges quadratically, so once it contracts an
     update bounds the error of the iterate it started from, and the new iterate is far more
-    accurate still.  A residual test would need a force scale that survives round-off in the inertia
+    accurate still.  After the first update (no rate yet), and after every full step of the
+    semi-smooth finish, the simplified Newton correction, the next update with the last
+    factors, bounds it too: below ``tol`` the solve ends with it, without factorising again.  A residual test would need a force scale that survives round-off in the inertia
     terms (they grow like 1/dt^2), which the update test does not.  A start that is already
     in equilibrium (max |R| <= ``residual_tol`` times the caller's force scale) returns at once.
     """
@@ -252,9 +255,16 @@ def _norm(R):
 
 
 def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12, work=None):
-    """Newton on a piecewise-smooth residual with a backtracking line search on |R|_2;
+    """Newton on a piecewise-smooth residual, globalised by a backtracking line search;
     ``evaluate(x, jacobian)`` returns (R, J).  The finisher of ``newton``, and a solver of
-    its own from a start near the solution.  Costs are booked into ``work`` as in ``newton``."""
+    its own from a start near the solution.  Costs are booked into ``work`` as in ``newton``.
+
+    The line search is Deuflhard's restricted monotonicity test: a trial x + s dx stands if
+    the simplified Newton correction there, -J(x)^-1 R(x + s dx) with the factors at hand, is
+    smaller than (1 - s/4) dx in the unknowns' scale.  It measures progress in the unknowns,
+    as the convergence test does, where |R| would weigh forces, moments and the inertia's
+    1/h^2 against each other.  After a full step the correction is the next update with the
+    old factors: when it passes the convergence test, the solve ends without a new one."""
     work, sizes = Work() if work is None else work, []
 
     def result(x, converged, k, residual, reason="", lu=None):
@@ -276,21 +286,37 @@ def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12
         sizes.append(size)
         if _converged(size, previous, settings.tol):
             return result(x + dx, True, k, norm, lu=lu)
+        progress = _norm(dx / scale)
         # the trials of the line search need only the residual; the Jacobian is evaluated at
         # the point accepted (with the first trial when the last full step was accepted, as
         # full steps then tend to be accepted again)
-        step, J_new = 1.0, None
+        step, fallback = 1.0, None
         for _ in range(backtracks):
             R_new, J_new = work.evaluate(evaluate, x + step * dx, full_steps and step == 1.0)
             new_norm = _norm(R_new)
-            if np.isfinite(new_norm) and new_norm <= (1.0 - 1e-4 * step) * norm:
-                break
+            if np.isfinite(new_norm):
+                correction = work.solve(lu, -R_new)
+                if _norm(correction / scale) <= (1.0 - 0.25 * step) * progress:
+                    break
+                if fallback is None and new_norm <= (1.0 - 1e-4 * step) * norm:
+                    fallback = step, R_new, J_new, correction, new_norm
             step *= 0.5
         else:
-            return result(x, False, k, norm, "the line search found no decrease of the residual")
+            # near a kink of the law the correction may not shrink along dx while |R| does:
+            # the first trial that decreased |R| stands
+            if fallback is None:
+                return result(x, False, k, norm, "the line search found no decrease of the "
+                              "Newton correction or the residual")
+            step, R_new, J_new, correction, new_norm = fallback
+        x = x + step * dx
         full_steps = step == 1.0
+        if full_steps:
+            corrected = float(np.max(np.abs(correction) / scale, initial=0.0))
+            if corrected <= settings.tol:
+                sizes.append(corrected)
+                return result(x + correction, True, k, new_norm, lu=lu)
         previous = size if full_steps else None     # a damped step says nothing of the rate
-        x, R, J, norm = x + step * dx, R_new, J_new, new_norm
+        R, J, norm = R_new, J_new, new_norm
         if J is None:
             R, J = work.evaluate(evaluate, x, True)
     return result(x, False, settings.max_iterations, norm,
@@ -314,6 +340,15 @@ def _newton(evaluate, x0, settings, scale, force_scale, lu, work):
     for k in range(1, settings.max_iterations + 1):
         if not np.all(np.isfinite(R)):
             return result(x, False, k - 1, np.inf, "the residual is not finite")
+        if k == 2:
+            # after the first update there is no rate to estimate the error from: the
+            # simplified Newton correction (the first factors at the new iterate) bounds it,
+            # and if it is below the tolerance the solve ends without a second factorisation
+            correction = work.solve(lu, -R)
+            corrected = float(np.max(np.abs(correction) / scale, initial=0.0))
+            if corrected <= settings.tol:
+                sizes.append(corrected)
+                return result(x + correction, True, k - 1, r, lu=lu)
         work.iterations += 1
         if J is not None:
             lu = work.factorize(J)
