@@ -671,10 +671,11 @@ def test_failed_stationary_drive_reports_no_values_of_an_unsolved_state(tmp_path
     assert "pulleys" not in summary and "gauge_force" not in summary
 
 
-def test_stationary_vector_drive_with_one_pass_steps_its_load_up(tmp_path):
-    """With one active-set pass the tangential start of the vector law is too far off for
-    the straight solve (the line search of the semi-smooth finish stalls); stepping the load
-    torque up at full speed gets there, to the state three passes find straight."""
+def test_stationary_vector_drive_with_one_pass_reaches_the_state_of_three(tmp_path):
+    """With one active-set pass the tangential start of the vector law is further off; the
+    semi-smooth finish gets there straight all the same (with a line search on |R| it stalled
+    and the analysis stepped the load torque up at full speed), to the state three passes
+    find."""
     omegas = []
     for passes in (1, 3):
         data = stationary_scene_data()
@@ -800,21 +801,22 @@ def test_standard_and_transport_elements_agree(ramp_runs):
 def test_driven_omega_converges_under_refinement(ramp_runs):
     """Which digits of the driven pulley's angular velocity are converged (released scene).
 
-    Measured over all refinements (transport: mesh 40 / 80 (/ 160 adaptive elements: 3.7355
-    at 0.2 s), step 5e-4 / 2.5e-4 / 1.25e-4; standard: 60 / 120 elements, 5e-4 / 2.5e-4):
-      window means  0.1-0.3 s: 3.2543-3.2555,  0.3-0.45 s: 7.0898-7.0940,
-                    0.45-0.6 s: 10.1337-10.1366,  0.1-0.6 s: 6.4696-6.4705;
-      instants      omega(0.3) = 4.982-4.992, omega(0.4) = 7.922-7.936,
-                    omega(0.6) = 12.096-12.110.
-    So the means are converged to 4 digits (3.255, 7.09(2), 10.135, 6.470) and the instants
-    to ~1e-2 rad/s (4.99, 7.93, 12.10).  The changes do not fall off cleanly with the step:
+    Measured over all refinements (transport: mesh 40 / 80 elements, step 5e-4 / 2.5e-4 /
+    1.25e-4; standard: 60 / 120 elements, 5e-4 / 2.5e-4; the same to 4 decimals on a8f809a and
+    after the Newton changes of 7bc90ae):
+      window means  0.1-0.3 s: 3.2542-3.2555,  0.3-0.45 s: 7.0881-7.0938,
+                    0.45-0.6 s: 10.1334-10.1380,  0.1-0.6 s: 6.4695-6.4704;
+      instants      omega(0.3) = 4.979-4.989, omega(0.4) = 7.928-7.939,
+                    omega(0.6) = 12.101-12.108.
+    So the means are converged to 4 digits (3.255, 7.09(1), 10.13(6), 6.470) and the instants
+    to ~1e-2 rad/s (4.98, 7.93, 12.10).  The changes do not fall off cleanly with the step:
     stick/slip switching of single points makes the instants noisy at ~5e-3 rad/s (step
-    1.25e-4 differs from 2.5e-4 by 0.009, 2.5e-4 from 5e-4 by 0.007).  Asserted: every run
-    within half a unit of the last claimed digit of the reference values.
+    1.25e-4 differs from 2.5e-4 by 0.010 at 0.4 s, 2.5e-4 from 5e-4 by 0.002).  Asserted:
+    every run within half a unit of the last claimed digit of the reference values.
     """
-    claims = [((0.1, 0.3), 3.255, 1e-3), ((0.3, 0.45), 7.092, 4e-3),
-              ((0.45, 0.6), 10.135, 2e-3), ((0.1, 0.6), 6.470, 1e-3)]
-    instants = [(0.3, 4.99, 0.01), (0.4, 7.93, 0.01), (0.6, 12.10, 0.01)]
+    claims = [((0.1, 0.3), 3.255, 1e-3), ((0.3, 0.45), 7.091, 4e-3),
+              ((0.45, 0.6), 10.136, 3e-3), ((0.1, 0.6), 6.470, 1e-3)]
+    instants = [(0.3, 4.98, 0.01), (0.4, 7.93, 0.01), (0.6, 12.10, 0.01)]
     for name, (_, h) in ramp_runs.items():
         for (a, b), value, half in claims:
             assert window_mean(h["t"], h["driven.omega"], a, b) == pytest.approx(
@@ -897,11 +899,15 @@ def test_stationary_drive_with_the_vector_law_matches_the_long_dynamic_run(long_
                                                                          stationary_vector):
     """The vector friction law: the stationary analysis against the same scene run from rest
     to 5 s.  omega_driven against the dynamic run's mean over 4-5 s, to 2e-3 rad/s (the
-    torsional oscillation still decays); the transport speed against the dynamic run's v0
-    (prescribed, following the driver) plus the drift rate of its configuration through the
-    mesh over 4-5 s (tangential_displacement), to 10 % of that drift.  Measured: omega
-    11.96588 against 11.96650 (11.96494 over 3-4 s); v0 1.249919 against 1.254529 - 0.004516
-    = 1.250013 m/s (2 % of the drift)."""
+    torsional oscillation still decays); the transport speed against the dynamic run's v0 at
+    5 s plus the drift rate of its configuration through the mesh over 4-5 s
+    (tangential_displacement): the speed at which nothing drifts.  The run's v0 follows the
+    driver with drift control ([transport] drift_time = 1 s), which has taken out all but
+    4.5e-6 m/s of the drift (without it 4.5e-3 m/s, the speed following the driver alone being
+    1.254529 m/s), so the tolerance is absolute: 2e-4 m/s, 1.6e-4 relative, a few times the
+    relative difference of the omegas, 5e-5, as the run still settles.  Measured: omega
+    11.96588 against 11.96650 (11.96494 over 3-4 s); v0 1.249919 against 1.250047 m/s (before
+    drift control: 1.250013)."""
     result, h = long_runs["vector"]
     t = h["t"]
     omega = window_mean(t, h["driven.omega"], 4.0, 5.0)
@@ -910,7 +916,8 @@ def test_stationary_drive_with_the_vector_law_matches_the_long_dynamic_run(long_
     v0_dynamic = result.model.speed(5.0)[0]
     summary = stationary_vector.summary
     assert summary["pulleys"]["driven"]["omega"] == pytest.approx(omega, abs=2e-3)
-    assert summary["v0"] == pytest.approx(v0_dynamic + drift, abs=0.1 * abs(drift))
+    assert abs(drift) < 1e-4                       # the drift control's work
+    assert summary["v0"] == pytest.approx(v0_dynamic + drift, abs=2e-4)
 
 
 def test_a_free_pulley_the_belt_does_not_touch_keeps_the_steady_equations_regular(tmp_path):

@@ -18,7 +18,7 @@ import scipy.linalg as sla
 
 import skfem_belt as sb
 from skfem_belt.solvers.dynamics import StepControl, integrate
-from skfem_belt.solvers.schemes import Scheme
+from skfem_belt.solvers.schemes import BackwardEuler, Scheme
 
 TIGHT = sb.NewtonSettings(tol=1e-13)
 L, RHOA, EA, D = 1.0, 1.0, 1.0e4, 1.0e-3
@@ -71,6 +71,28 @@ def run_mode(moving_string_mode, scheme, steps_per_period, periods=1.0):
     integrate(model, qs + (z).real, (lam * z).real, 0.0, periods * period, scheme,
               StepControl(h), TIGHT, observer=lambda s: states.append((s.index, s.t, s.q.copy())))
     return h, states
+
+
+@pytest.mark.parametrize("scheme", [Scheme.trapezoidal(), Scheme.newmark(0.3, 0.6),
+                                    Scheme.hht(0.7), Scheme.generalized_alpha(0.8),
+                                    BackwardEuler()], ids=lambda s: s.name)
+def test_stage_is_affine_in_the_unknown_with_the_jacobians_coefficients(scheme):
+    """The integrator evaluates the stage as its value at q_{n+1} = q_n plus (cK, cC, cM)
+    times q_{n+1} - q_n: for every scheme the stage's (q, v, a) must be affine in q_{n+1}
+    with exactly the slopes ``coefficients`` gives the Jacobian."""
+    rng = np.random.default_rng(3)
+    q, v, a = rng.normal(size=(3, 5))
+    h, t = 2.5e-3, 0.4
+
+    def stage(q_new):
+        return scheme.stage(q_new, *scheme.rates(q_new, q, v, a, h), q, v, a, t, h)
+
+    at_q = stage(q)
+    for change in rng.normal(size=(3, 5)) * 1e-4:
+        moved = stage(q + change)
+        for value, start, slope in zip(moved[:3], at_q[:3], scheme.coefficients(h)):
+            assert value == pytest.approx(start + slope * change, rel=1e-9, abs=1e-9)
+        assert moved[3] == at_q[3]
 
 
 @pytest.mark.parametrize("scheme", [Scheme.trapezoidal(), Scheme.generalized_alpha(0.8),

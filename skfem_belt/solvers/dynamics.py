@@ -400,12 +400,16 @@ def _not_finite_at_start(problem, scheme, q, v, a, t, h):
 
 
 def _step(problem, scheme, settings, q, v, a, t, h, lu=None, active=None):
-    coefficients = scheme.coefficients(h)
+    coefficients = cK, cC, cM = scheme.coefficients(h)
     work = Work()
+    # the stage is affine in q_{n+1}, with the slopes (cK, cC, cM) of the Jacobian: from
+    # its value at q_{n+1} = q_n, one multiply-add per vector and evaluation (on 10^4
+    # elements the scheme's own rates and stage cost 1.3 ms of a 31 ms iteration)
+    _, v_start, a_start, t_stage = scheme.stage(q, *scheme.rates(q, q, v, a, h), q, v, a, t, h)
 
     def stage(q_new):
-        v_new, a_new = scheme.rates(q_new, q, v, a, h)
-        return scheme.stage(q_new, v_new, a_new, q, v, a, t, h)
+        change = q_new - q
+        return q + cK * change, v_start + cC * change, a_start + cM * change, t_stage
 
     def evaluate(q_new, jacobian, active=None):
         qs, vs, as_, ts = stage(q_new)

@@ -17,9 +17,13 @@ of a prescribed function) or after a contact point snaps carry estimates far abo
 so a max would warn on every run.  Over a stretch, not the whole run: the error sits in the
 transients (a spin-up), and a long steady tail would dilute it.  On the paper's drive the
 position estimate in % of the displacement's range, as the whole run's median / the worst
-41-step stretch's, is 0.13 / 0.34 at dt = 2.5 ms (the example's step, within 0.014 rad/s of
-the converged omega), 0.74 / 1.43 at 5 ms (0.062 rad/s off), 3.5 / 4.3 at 10 ms; on 0.2 s
-runs 0.18 / 0.35, 1.5 (40 steps, the whole run) and 9.7.
+41-step stretch's, was 0.13 / 0.34 at dt = 2.5 ms (the example's step), 0.74 / 1.43 at 5 ms
+(0.062 rad/s off), 3.5 / 4.3 at 10 ms when this was written (2026-12-15; on 0.2 s runs 0.18 /
+0.35, 1.5 (40 steps, the whole run) and 9.7).  Measured 2026-12-22 (drift control, the
+released curvature): the worst stretch 0.59 % at 2.5 ms (0.018 rad/s off) and 1.14 % at 5 ms
+(0.067 off) with the example's Newton tolerance 1e-6, but 0.70 % and 0.69 % at 5e-7 (0.016
+and 0.069 off): near 5 ms the estimate follows single stick/slip switches, and the 1 % bar
+separates the two steps only narrowly.
 """
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
