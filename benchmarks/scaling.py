@@ -88,11 +88,13 @@ def one_run(elements):
     per = 1e3 / w.iterations                          # ms per iteration
     omega = solution.v[-1]                            # the driven pulley's angle rate
     return dict(model=model, iterations=w.iterations, steps=solution.stats.steps,
+                rejected=solution.stats.rejected_steps, run=loop,
+                evaluations=w.evaluations / w.iterations, solves=w.solves / w.iterations,
                 loop=loop * per, assembly=(w.assembly_time - clock.seconds) * per,
                 contact=clock.seconds * per, factorization=w.factorization_time * per,
                 solve=w.solve_time * per,
                 overhead=(loop - w.assembly_time - w.factorization_time - w.solve_time) * per,
-                factorizations=w.factorizations / w.iterations, omega=omega, failure=failure)
+                omega=omega, failure=failure)
 
 
 def band_floor(model, repeats=7):
@@ -118,11 +120,12 @@ def measure(sizes, repeats):
         runs = [one_run(elements) for _ in range(repeats)]
         floor, kl, ku = band_floor(runs[0]["model"])
         med = {k: statistics.median(r[k] for r in runs)
-               for k in ("loop", "assembly", "contact", "factorization", "solve", "overhead",
-                         "factorizations")}
+               for k in ("run", "loop", "assembly", "contact", "factorization", "solve",
+                         "overhead", "evaluations", "solves")}
         spread = max(abs(r["omega"] - runs[0]["omega"]) for r in runs)
         rows.append(dict(elements=elements, n=runs[0]["model"].n, kl=kl, ku=ku,
-                         steps=runs[0]["steps"], iterations=runs[0]["iterations"],
+                         steps=runs[0]["steps"], rejected=runs[0]["rejected"],
+                         iterations=runs[0]["iterations"],
                          floor=floor, ratio=med["loop"] / floor, spread=spread,
                          omega=runs[0]["omega"], failure=runs[0]["failure"], **med))
         r = rows[-1]
@@ -139,20 +142,24 @@ def write_report(path, rows, repeats, label):
              f"size and bandwidth in the same run. Medians of {repeats} runs; ms per Newton "
              "iteration. `omega` is the driven pulley's angular velocity at the end of the "
              "run, `spread` its largest difference between the repeats (the error column: the "
-             "cost is of the same answer).", "",
+             "cost is of the same answer). `run` is the whole integration of the same "
+             "simulated time (what a user waits for); an iteration is one factorisation, with "
+             "the residual evaluations of its line search and the solves of its simplified "
+             "Newton corrections (per iteration in the last columns).", "",
              "Machine: " + ", ".join(f"{k} {v}" for k, v in describe().items())
              + f"; load average at the end {os.getloadavg()[0]:.1f}", "",
-             "| elements | unknowns | band kl+ku | steps | iterations | per iteration | floor "
-             "| ratio | assembly | contact | factorisation | solve | Python overhead "
-             "| factorisations per iteration | omega [rad/s] | spread |",
-             "|" + "---|" * 16]
+             "| elements | unknowns | band kl+ku | steps (rejected) | run [s] | iterations "
+             "| per iteration | floor | ratio | assembly | contact | factorisation | solve "
+             "| Python overhead | evaluations, solves per iteration | omega [rad/s] | spread |",
+             "|" + "---|" * 17]
     for r in rows:
         lines.append(
-            f"| {r['elements']} | {r['n']} | {r['kl']}+{r['ku']} | {r['steps']} | "
-            f"{r['iterations']} | {r['loop']:.3f} | {r['floor']:.3f} | {r['ratio']:.1f} | "
-            f"{r['assembly']:.3f} | {r['contact']:.3f} | {r['factorization']:.3f} | "
-            f"{r['solve']:.3f} | {r['overhead']:.3f} | {r['factorizations']:.2f} | "
-            f"{r['omega']:.6f} | {r['spread']:.1e} |")
+            f"| {r['elements']} | {r['n']} | {r['kl']}+{r['ku']} | {r['steps']} "
+            f"({r['rejected']}) | {r['run']:.3f} | {r['iterations']} | {r['loop']:.3f} | "
+            f"{r['floor']:.3f} | {r['ratio']:.1f} | {r['assembly']:.3f} | {r['contact']:.3f} | "
+            f"{r['factorization']:.3f} | {r['solve']:.3f} | {r['overhead']:.3f} | "
+            f"{r['evaluations']:.2f}, {r['solves']:.2f} | {r['omega']:.6f} | "
+            f"{r['spread']:.1e} |")
     failed = [r for r in rows if r["failure"]]
     if failed:
         lines.append("")
