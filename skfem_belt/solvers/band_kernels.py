@@ -101,3 +101,23 @@ def small_inverse(S):
                     A[i, j] -= f * A[k, j]
                     inverse[i, j] -= f * inverse[k, j]
     return inverse, True
+
+
+@njit(cache=True)
+def border_solve(schur_inverse, rhs, C, columns, Z, y):
+    """The border's unknowns x_b = S^-1 (rhs - C y[columns]) of a bordered solve, and the band's
+    y - Z x_b in place (y: the band solution of the right-hand side); as numpy calls the
+    products of the paper's drive cost 12 of a solve's 21 us."""
+    m = rhs.size
+    reduced = rhs.copy()
+    for i in range(m):
+        for k in range(columns.size):
+            reduced[i] -= C[i, k] * y[columns[k]]
+    border = np.zeros(m)
+    for i in range(m):
+        for j in range(m):
+            border[i] += schur_inverse[i, j] * reduced[j]
+    for r in range(y.size):
+        for j in range(m):
+            y[r] -= Z[r, j] * border[j]
+    return border

@@ -21,8 +21,8 @@ import scipy.sparse.linalg as spla
 from scipy.linalg.lapack import dgbtrf, dgbtrs
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
-from .band_kernels import (equilibrating, fill_band, fill_block, schur_complement,
-                           small_inverse)
+from .band_kernels import (border_solve, equilibrating, fill_band, fill_block,
+                           schur_complement, small_inverse)
 
 
 class SingularMatrix(RuntimeError):
@@ -127,9 +127,8 @@ class _Factors:
         y = self._band_solve(b[s.inner_order] * self.inner_scale)
         x = np.empty(s.n)
         if s.m:
-            xb = self.schur_inverse @ (b[s.border] * self.border_scale
-                                       - _product(self.C, y[s._C_columns]))
-            y = y - _product(self.Z, xb)
+            xb = border_solve(self.schur_inverse, b[s.border] * self.border_scale, self.C,
+                              s._C_columns, self.Z, y)
             x[s.border] = xb * self.border_scale
         x[s.inner_order] = y * self.inner_scale
         return x
@@ -153,13 +152,6 @@ def _band_order(graph):
     rank = np.empty(len(groups), dtype=np.int64)
     rank[reverse_cuthill_mckee(quotient, symmetric_mode=True)] = np.arange(len(groups))
     return np.lexsort((np.arange(n), rank[group]))
-
-
-def _product(C, x):
-    """C @ x for C of a few rows (C) or columns (Z), without BLAS: a multithreaded BLAS
-    wakes its threads for a long dot product, which on a loaded machine costs milliseconds
-    (8 ms for 40,000 terms on two shared cores, 1,000 times the arithmetic)."""
-    return np.einsum("ij,j...->i...", C, x)
 
 
 class SuperLU:

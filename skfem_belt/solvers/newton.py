@@ -47,8 +47,9 @@ class NewtonSettings:
     update bounds the error of the iterate it started from, and the new iterate is far more
     accurate still.  After the first update (no rate yet), and after every full step of the
     semi-smooth finish, the simplified Newton correction, the next update with the last
-    factors, bounds it too: below ``tol`` the solve ends with it, without factorising again.  A residual test would need a force scale that survives round-off in the inertia
-    terms (they grow like 1/dt^2), which the update test does not.  A start that is already
+    factors, bounds it too: below ``tol`` the solve ends with it, without factorising again.
+    A residual test would need a force scale that survives round-off in the inertia terms
+    (they grow like 1/dt^2), which the update test does not.  A start that is already
     in equilibrium (max |R| <= ``residual_tol`` times the caller's force scale) returns at once.
     """
 
@@ -249,8 +250,9 @@ def _unusable(size):
 
 
 def _norm(R):
-    """|R|_2 without BLAS (see ``linear._product``: a threaded BLAS dot costs milliseconds
-    on a loaded machine)."""
+    """|R|_2 without BLAS: a multithreaded BLAS wakes its threads for a long dot product,
+    which on a loaded machine costs milliseconds (8 ms for 40,000 terms on two shared cores,
+    1,000 times the arithmetic)."""
     return float(np.sqrt(np.einsum("i,i->", R, R)))
 
 
