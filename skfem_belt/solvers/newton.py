@@ -223,6 +223,11 @@ def newton(evaluate, x0, settings=NewtonSettings(), scale=1.0, force_scale=0.0, 
     return result
 
 
+def _size(update, scale):
+    """max |update_i| / scale_i: what the convergence test measures."""
+    return float(np.max(np.abs(update) / scale, initial=0.0))
+
+
 def _converged(size, previous, tol):
     """Is the error left after an update of ``size`` (after one of ``previous``) below tol?
 
@@ -281,7 +286,7 @@ def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12
         work.iterations += 1
         lu = work.factorize(J)
         dx = work.solve(lu, -R)
-        size = float(np.max(np.abs(dx) / scale, initial=0.0))
+        size = _size(dx, scale)
         unusable = _unusable(size)
         if unusable:
             return result(x, False, k, np.inf, unusable)
@@ -313,7 +318,7 @@ def semismooth(evaluate, x0, settings=NewtonSettings(), scale=1.0, backtracks=12
         x = x + step * dx
         full_steps = step == 1.0
         if full_steps:
-            corrected = float(np.max(np.abs(correction) / scale, initial=0.0))
+            corrected = _size(correction, scale)
             if corrected <= settings.tol:
                 sizes.append(corrected)
                 return result(x + correction, True, k, new_norm, lu=lu)
@@ -347,7 +352,7 @@ def _newton(evaluate, x0, settings, scale, force_scale, lu, work):
             # simplified Newton correction (the first factors at the new iterate) bounds it,
             # and if it is below the tolerance the solve ends without a second factorisation
             correction = work.solve(lu, -R)
-            corrected = float(np.max(np.abs(correction) / scale, initial=0.0))
+            corrected = _size(correction, scale)
             if corrected <= settings.tol:
                 sizes.append(corrected)
                 return result(x + correction, True, k - 1, r, lu=lu)
@@ -356,7 +361,7 @@ def _newton(evaluate, x0, settings, scale, force_scale, lu, work):
             lu = work.factorize(J)
             updates += 1
         dx = work.solve(lu, -R)
-        size = float(np.max(np.abs(dx) / scale, initial=0.0))
+        size = _size(dx, scale)
         unusable = _unusable(size)
         if unusable:
             return result(x, False, k, np.inf, unusable)
