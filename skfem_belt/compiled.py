@@ -14,8 +14,8 @@ iteration.
   ``residual += scale * (A @ x)`` (the transport term: 27 -> 13 us on the paper's mesh),
   ``add_scaled`` a constant matrix's data vector, without numpy's temporary.
 
-Local element DOFs are ordered (function k, component c) -> 2 k + c.  The roll contact's loops are in
-``contact_kernels.py``, the band solver's in ``solvers/band_kernels.py``.
+Local element DOFs are ordered (function k, component c) -> 2 k + c.  The roll contact's
+loops are in ``contact_kernels.py``, the band solver's in ``solvers/band_kernels.py``.
 """
 import numpy as np
 from numba import njit

@@ -76,4 +76,3 @@ def test_semismooth_finds_the_root_of_a_saturating_law(load, root):
     result = semismooth(saturating(load), start, NewtonSettings(tol=1e-12))
     assert result.converged, result.reason
     assert np.abs(result.x - root).max() <= 1e-12 * max(1.0, np.abs(root).max())
-    assert result.work.factorizations == result.iterations

@@ -106,8 +106,8 @@ def small_inverse(S):
 @njit(cache=True)
 def border_solve(schur_inverse, rhs, C, columns, Z, y):
     """The border's unknowns x_b = S^-1 (rhs - C y[columns]) of a bordered solve, and the band's
-    y - Z x_b in place (y: the band solution of the right-hand side); as numpy calls the
-    products of the paper's drive cost 12 of a solve's 21 us."""
+    y - Z x_b in place (y: the band solution of the right-hand side); with these products as
+    numpy calls a solve on the paper's mesh took 21 us, with this 13 us (dgbtrs: 7 us)."""
     m = rhs.size
     reduced = rhs.copy()
     for i in range(m):
