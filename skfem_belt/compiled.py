@@ -13,6 +13,8 @@ iteration.
   constant matrix's product (mass, transport) without the temporaries of
   ``residual += scale * (A @ x)`` (the transport term: 27 -> 13 us on the paper's mesh),
   ``add_scaled`` a constant matrix's data vector, without numpy's temporary.
+- ``apply_operator``: a tabulated operator of ``kernels.ElementTables`` (r, r', the strain)
+  at the quadrature points, for the observer's energies and the damping kernel.
 
 Local element DOFs are ordered (function k, component c) -> 2 k + c.  The roll contact's
 loops are in ``contact_kernels.py``, the band solver's in ``solvers/band_kernels.py``.
@@ -124,3 +126,20 @@ def add_scaled(out, x, c):
     """out[:x.size] += c x, in one pass (numpy's makes a temporary of c x first)."""
     for k in range(x.size):
         out[k] += c * x[k]
+
+
+@njit(cache=True)
+def apply_operator(operator, q, dofs):
+    """Values (k, nel, nq) of an operator (nel, nq, k, 8) on the element DOFs q[dofs[:, e]]
+    (dofs (8, nel)), summed in the DOFs' order as numpy's einsum does (the damping kernel's
+    test holds it to the forms' round-off entry by entry)."""
+    nel, nq, k, n = operator.shape
+    out = np.empty((k, nel, nq))
+    for e in range(nel):
+        for p in range(nq):
+            for g in range(k):
+                total = 0.0
+                for i in range(n):
+                    total += operator[e, p, g, i] * q[dofs[i, e]]
+                out[g, e, p] = total
+    return out

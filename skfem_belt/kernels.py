@@ -11,7 +11,7 @@ to 1e-12.
 """
 import numpy as np
 
-from .compiled import elastica_elements
+from .compiled import apply_operator, elastica_elements
 from .elastica import damping_density
 from .element import hermite_shape
 
@@ -30,9 +30,10 @@ class ElementTables:
         self.ddN = np.ascontiguousarray(np.moveaxis(ddN, 0, -1))
         self.element_dofs = np.ascontiguousarray(self.dofs.T)     # (nel, 8)
         self.strain_operator = self._operator(dN, ddN)    # g = B q_e: (nel, nq, 4, 8)
+        self.slope_operator = np.ascontiguousarray(self.strain_operator[:, :, :2])
         self._strain_operator_T = np.ascontiguousarray(np.swapaxes(self.strain_operator, -1, -2))
         self.shift_operator = self._operator(ddN, dddN)   # (r'', r''') = B' q_e
-        self.value_operator = self._operator(N, dN)[:, :, :2]  # r = N q_e: (nel, nq, 2, 8)
+        self.value_operator = np.ascontiguousarray(self._operator(N, dN)[:, :, :2])  # r = N q_e
         self.n_elements, self.n_points = self.weights.shape
 
     @staticmethod
@@ -51,14 +52,23 @@ class ElementTables:
 
     def strain(self, q):
         """Generalised strain g (4, nel, nq) of configuration q."""
-        return np.moveaxis(np.einsum("eqgi,ei->eqg", self.strain_operator, self.local(q)), -1, 0)
+        return self._apply(self.strain_operator, q)
 
     def shift(self, q):
-        return np.moveaxis(np.einsum("eqgi,ei->eqg", self.shift_operator, self.local(q)), -1, 0)
+        return self._apply(self.shift_operator, q)
 
     def values(self, q):
         """r at the quadrature points (2, nel, nq)."""
-        return np.moveaxis(np.einsum("eqgi,ei->eqg", self.value_operator, self.local(q)), -1, 0)
+        return self._apply(self.value_operator, q)
+
+    def slopes(self, q):
+        """r' at the quadrature points (2, nel, nq)."""
+        return self._apply(self.slope_operator, q)
+
+    def _apply(self, operator, q):
+        """operator (nel, nq, k, 8) applied to the element DOFs of q: (k, nel, nq), a compiled
+        loop (einsum's generic one took 74 of an observer row's 490 us on the paper's mesh)."""
+        return apply_operator(operator, q, self.dofs)
 
     def integrate_vector(self, stress, operator=None):
         """Element vectors (nel, 8) of sum_q w B^T stress, stress of shape (4, nel, nq)."""
@@ -140,5 +150,5 @@ class DampingKernel:
 
 def material_velocity(tables, qdot, q, v0):
     """Velocity of the material at the quadrature points, r_t + v0 r' (eq 6): (2, nel, nq)."""
-    return tables.values(qdot) + v0 * tables.strain(q)[:2]
+    return tables.values(qdot) + v0 * tables.slopes(q)
 
