@@ -118,6 +118,7 @@ class BeltModel:
         self.cyclic = np.flatnonzero(cyclic[self.free])
         self.cyclic_columns = np.isin(self.pattern.indices, self.cyclic)
         self._switching = [term for term in self.terms if term.switching]
+        self._at = None          # what a state at one time and conditions shares (``state``)
 
     # ---- set-up -------------------------------------------------------------------------------
 
@@ -249,13 +250,21 @@ class BeltModel:
     def state(self, q, v, a, t, conditions=None):
         """The full ``State`` that terms see for free vectors q, v, a (None: zero)."""
         conditions = _DEFAULT_CONDITIONS if conditions is None else conditions
-        transport_speed, acceleration = self.speed(t, conditions.v0, conditions.speed)
-        if transport_speed != 0.0 and not self.moving:
-            raise ValueError(f"a transport speed v0 = {transport_speed:g} m/s on a model without "
-                             "transport terms: build it with moving=True (or a transport)")
-        return State(q=self.expand(q, conditions.load), v=self.expand_rate(v),
-                     a=self.expand_rate(a), t=t, conditions=conditions, v0=transport_speed,
-                     dv0=acceleration)
+        # the transport speed and the prescribed values depend on the time and conditions
+        # only: a Newton solve evaluates at one of them some 20 times
+        key = (t, conditions, None if self.transport is None else self.transport.steering)
+        if self._at is None or self._at[0] != key:
+            transport_speed, acceleration = self.speed(t, conditions.v0, conditions.speed)
+            if transport_speed != 0.0 and not self.moving:
+                raise ValueError(f"a transport speed v0 = {transport_speed:g} m/s on a model "
+                                 "without transport terms: build it with moving=True (or a "
+                                 "transport)")
+            self._at = (key, transport_speed, acceleration, self.prescribed(conditions.load))
+        _, transport_speed, acceleration, prescribed = self._at
+        full = prescribed.copy()
+        full[self.free] = q
+        return State(q=full, v=self.expand_rate(v), a=self.expand_rate(a), t=t,
+                     conditions=conditions, v0=transport_speed, dv0=acceleration)
 
     def branches(self, q, v=None, a=None, t=None, conditions=None, *, previous=None,
                  stick=False):

@@ -214,10 +214,12 @@ def scene_parts(model, q_full, v_full=None, t=None, points_per_element=16, v0=No
 
 def write_vtu(path, mesh, t=None):
     """A .vtu (meshio) whose arrays carry their units as VTK's UNITS_LABEL information key,
-    with the time t [s] as field data ``TimeValue`` (ParaView's name for it) if given."""
+    with the time t [s] as field data ``TimeValue`` (ParaView's name for it) if given.
+    Uncompressed: zlib took 3.9 of the 5.1 ms that meshio spends on a frame of the paper's
+    belt, for a file 1.7 times smaller (83 against 138 kB)."""
     import meshio
     with atomic(path) as temporary:
-        meshio.write(temporary, mesh, file_format="vtu")
+        meshio.write(temporary, mesh, file_format="vtu", compression=None)
         tree = ElementTree.parse(temporary)
         for array in tree.getroot().iter("DataArray"):
             unit = QUANTITIES.get(array.get("Name"), (None, None))[1]
