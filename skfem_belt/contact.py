@@ -133,17 +133,16 @@ class RollContact(Term):
 
     # --- geometry ---------------------------------------------------------------------------
     def _candidates(self, q_full, state):
-        """(point, pulley) index pairs whose distance allows contact (a Verlet list: kept while
-        the pulleys did not move and no belt DOF moved enough to carry a point a quarter of
-        the margin: positions by their change, slopes times the element length)."""
+        """(point, pulley) index pairs whose distance allows contact, and for them the law's
+        own branches (-1) and no held slip directions, the inputs of a live evaluation (a
+        Verlet list: kept while the pulleys did not move and no belt DOF moved enough to carry
+        a point a quarter of the margin: positions by their change, slopes times the element
+        length)."""
         cached = self._verlet
         if cached is not None and (cached[0] is state.center
                                    or np.array_equal(cached[0], state.center)):
-            change = q_full[:self.n_belt] - cached[1]
-            np.abs(change, out=change)
-            change *= self._reach
-            if 1.5 * change.max() < 0.25 * self.margin:
-                return cached[2], cached[3]
+            if 1.5 * kernel.largest_reach(q_full, cached[1], self._reach) < 0.25 * self.margin:
+                return cached[2:]
         local = q_full[self.dofs].reshape(-1, 4, 2)
         centreline = np.einsum("pk,pkc->pc", self.shapes[:, 0], local)
         # every point against every pulley: a drive has a few pulleys, and this is 1.7 ms on
@@ -153,8 +152,9 @@ class RollContact(Term):
         clearance -= state.radius
         point, pulley = np.nonzero(clearance <= 1.5 * self.margin)
         # the centres are not copied: ``Pulleys.state`` makes new arrays when they move
-        self._verlet = (state.center, q_full[:self.n_belt].copy(), point, pulley)
-        return point, pulley
+        self._verlet = (state.center, q_full[:self.n_belt].copy(), point, pulley,
+                        np.full(point.size, -1, dtype=np.int64), np.zeros((point.size, 2)))
+        return self._verlet[2:]
 
     def _evaluate(self, q_full, v_full, t, v0, conditions=None, active=None):
         """(point, pulley, out, state) of the pairs in contact by the law (or the frozen
@@ -169,9 +169,7 @@ class RollContact(Term):
         all pairs run."""
         state = self.pulleys.state(q_full, v_full, t, conditions)
         if active is None:
-            point, pulley = self._candidates(q_full, state)
-            frozen = np.full(point.size, -1, dtype=np.int64)
-            direction = np.zeros((point.size, 2))
+            point, pulley, frozen, direction = self._candidates(q_full, state)
         else:
             codes = active[:self.n_pairs]
             pair = np.flatnonzero(codes)
@@ -186,7 +184,7 @@ class RollContact(Term):
         dataC, cC = acc.target("C") if jacobian else (self._dummy, 0.0)
         rolls = kernel.Rolls(state.center, state.center_velocity, state.omega, state.radius,
                              state.dof, self._slot)
-        law = kernel.Law(self.c_c, self.c_cT, self.mu, self.vector_law)
+        law = (self.c_c, self.c_cT, self.mu, self.vector_law)          # a ``kernel.Law``
         target = kernel.Target(assemble, jacobian, acc.residual if assemble else self._dummy,
                                self._element_positions, self._coupled_positions,
                                dataK, cK, dataC, cC)

@@ -362,6 +362,16 @@ def add_tangent(points, pt, point, F, dF, slot, target, w):
 Work = namedtuple("Work", "B V DF DFt G")
 
 
+@njit(cache=True)
+def largest_reach(q, q_old, reach):
+    """max_i |q_i - q_old_i| reach_i over the belt DOFs (those of q_old): how far the change
+    since q_old can have carried a contact point (``RollContact._candidates``)."""
+    largest = 0.0
+    for i in range(q_old.size):
+        largest = max(largest, abs(q[i] - q_old[i]) * reach[i])
+    return largest
+
+
 def roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, target, out):
     """Roll contact of eqs 40-49 for the pairs (point[i], pulley[i]); out[i] as COLUMNS.
 
