@@ -82,6 +82,12 @@ class Pulley:
     def final_center(self):
         return self.center + self.shift
 
+    def load_sign(self, omega):
+        """The regularised sgn(omega) of the load torque, omega / hypot(omega, omega_reg), and
+        its derivative by omega (hypot: no overflow for a wild Newton iterate)."""
+        root = np.hypot(omega, self.omega_regularization)
+        return omega / root, (self.omega_regularization / root) ** 2 / root
+
     def breakpoints(self):
         times = set(self.shift_times) if self.shift_times[1] > self.shift_times[0] else set()
         for f in (self.omega, self.load_torque):
@@ -196,10 +202,8 @@ class Pulleys(Term):
             if p.load_torque is None:
                 continue
             T = factor * p.load_torque.final if t is None else p.load_torque.value(t)
-            w, reg = omega[i], p.omega_regularization
-            root = np.hypot(w, reg)                  # no overflow for a wild Newton iterate
-            load[i] = T * w / root
-            dload[i] = T * (reg / root) ** 2 / root
+            sign, dsign = p.load_sign(omega[i])
+            load[i], dload[i] = T * sign, T * dsign
         return load, dload
 
     def energies(self, model, q_full, v_full, t):

@@ -478,6 +478,9 @@ def test_candidates_are_the_pairs_within_the_margin_and_kept_while_nothing_moved
     found = contact._candidates(q_full, state)
     assert 0 < found[0].size < len(x) * contact.n_pulleys
     assert all(np.array_equal(f, e) for f, e in zip(found, expected))
+    branches, directions = found[2:]                 # of a live evaluation: the law's own
+    assert np.all(branches == -1) and branches.shape == found[0].shape
+    assert directions.shape == (found[0].size, 2) and not directions.any()
     for fraction, kept in ((0.01, True), (0.3, False)):
         moved = q_full.copy()
         moved[mesh.nodal_dofs[1]] += fraction * contact.margin        # the belt up, rigidly

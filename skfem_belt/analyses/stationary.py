@@ -280,7 +280,7 @@ def gross_slip(model, z_static, contact):
 def stalled(model, z, z_static, contact):
     """The message for a steady state in which a loaded pulley stands (nearly) still, or "".
 
-    A load torque opposes the rotation, T omega / hypot(omega, omega_regularization): above
+    A load torque opposes the rotation, T times a regularised sign (``Pulley.load_sign``): above
     what friction transmits the drive has a steady state all the same, the loaded pulley
     held by its load at |omega| within a few omega_regularization and the driver slipping
     under the belt.  That is a stall, not the drive the scene asks for: its numbers are those
@@ -294,7 +294,7 @@ def stalled(model, z, z_static, contact):
     for k, pulley in enumerate(drive.pulleys):
         if pulley.load_torque is None or pulley.load_torque.final == 0.0:
             continue
-        realised = abs(omega[k]) / np.hypot(omega[k], pulley.omega_regularization)
+        realised = abs(pulley.load_sign(omega[k])[0])
         if realised < 0.99:
             capstan = gross_slip(model, z_static, contact)
             return (f"the drive stalls: {pulley.name} stands still (omega = {omega[k]:.2g} "
