@@ -686,6 +686,35 @@ def test_stationary_vector_drive_with_one_pass_reaches_the_state_of_three(tmp_pa
     assert omegas[0] == pytest.approx(omegas[1], abs=1e-4)
 
 
+def test_load_steps_end_in_the_state_of_the_straight_solve(stationary_vector, tmp_path,
+                                                            monkeypatch):
+    """Where the straight solve of the vector-law drive fails, the analysis steps the load
+    torque up at full speed (``LOAD_STEPS``); the adhesion arcs renew at any load, so that
+    path ends in the state the straight solve finds.  The straight solve is made to fail here
+    (today it succeeds on every scene we have): the steps then run 0.25, 0.5, 0.75 and 1 of
+    the load, each from the last, and the state is the straight one (measured: the same
+    omega_driven to the last digit, 11.965880424820725 rad/s; asserted to 1e-9)."""
+    from skfem_belt.analyses import stationary as analysis
+    solve, torques = analysis._vector_law_state, []
+
+    def failing_straight(*args, **kwargs):
+        torque, previous = args[6], args[7] if len(args) > 7 else kwargs.get("previous")
+        torques.append(torque)
+        if torque == 1.0 and previous is None:
+            raise sb.SolverError("made to fail", last=None)
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(analysis, "_vector_law_state", failing_straight)
+    data = stationary_scene_data()
+    data["contact"]["friction"] = "vector"
+    summary = sb.run(sb.Scene.from_dict(data), out=tmp_path).summary
+    assert torques == [1.0, *analysis.LOAD_STEPS]
+    driven = summary["pulleys"]["driven"]
+    assert driven["torque"] == pytest.approx(2.0, rel=1e-7)
+    assert driven["omega"] == pytest.approx(
+        stationary_vector.summary["pulleys"]["driven"]["omega"], abs=1e-9)
+
+
 def test_a_load_above_the_friction_limit_is_reported_as_slip(tmp_path):
     """mu = 0.3 on a half wrap with the drive's 42 N pretension transmits about
     0.105 m * 2 * 42 N * tanh(0.3 pi / 2) = 3.9 N m (the capstan limit): 10 N m slips."""
