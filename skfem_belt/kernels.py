@@ -46,10 +46,6 @@ class ElementTables:
             B[:, :, 2 + c, :, c] = np.moveaxis(second, 0, -1)
         return B.reshape(nel, nq, 4, 2 * n_fun)
 
-    def local(self, q):
-        """Element DOF vectors (nel, 8) of a global vector."""
-        return q[self.dofs].T
-
     def strain(self, q):
         """Generalised strain g (4, nel, nq) of configuration q."""
         return self._apply(self.strain_operator, q)
