@@ -95,6 +95,8 @@ class BeltModel:
             term.first_dof = self.n_full
             self.n_full += term.n_dofs
         self.fixed, self._fixed_displacement = self._support_dofs()
+        self._speed_at = None    # (t, conditions, steering) and the transport speed there
+        self._prescribed = None  # (load, the vector of ``prescribed``)
         free = np.setdiff1d(np.arange(self.n_full), self.fixed)
         blocks = [mesh.element_dofs] + [b for term in self.terms for b in term.blocks(self)]
         self.pattern = Pattern(self.n_full, free, blocks)
@@ -118,7 +120,6 @@ class BeltModel:
         self.cyclic = np.flatnonzero(cyclic[self.free])
         self.cyclic_columns = np.isin(self.pattern.indices, self.cyclic)
         self._switching = [term for term in self.terms if term.switching]
-        self._at = None          # what a state at one time and conditions shares (``state``)
 
     # ---- set-up -------------------------------------------------------------------------------
 
@@ -184,10 +185,13 @@ class BeltModel:
         return self.pattern.free
 
     def prescribed(self, load=1.0):
-        """Full vector with the prescribed values at the fixed DOFs (the reference elsewhere)."""
-        q = self.reference_full.copy()
-        q[self.fixed] += load * self._fixed_displacement
-        return q
+        """Full vector with the prescribed values at the fixed DOFs (the reference elsewhere),
+        a new array; made once per load factor (every evaluation asks for it)."""
+        if self._prescribed is None or self._prescribed[0] != load:
+            q = self.reference_full.copy()
+            q[self.fixed] += load * self._fixed_displacement
+            self._prescribed = (load, q)
+        return self._prescribed[1].copy()
 
     def expand(self, q, load=1.0):
         """Full configuration from free DOFs."""
@@ -250,21 +254,20 @@ class BeltModel:
     def state(self, q, v, a, t, conditions=None):
         """The full ``State`` that terms see for free vectors q, v, a (None: zero)."""
         conditions = _DEFAULT_CONDITIONS if conditions is None else conditions
-        # the transport speed and the prescribed values depend on the time and conditions
-        # only: a Newton solve evaluates at one of them some 20 times
+        # the transport speed depends on the time and conditions only (and drift control's
+        # steering): a Newton solve evaluates at one of them some 20 times
         key = (t, conditions, None if self.transport is None else self.transport.steering)
-        if self._at is None or self._at[0] != key:
+        if self._speed_at is None or self._speed_at[0] != key:
             transport_speed, acceleration = self.speed(t, conditions.v0, conditions.speed)
             if transport_speed != 0.0 and not self.moving:
                 raise ValueError(f"a transport speed v0 = {transport_speed:g} m/s on a model "
                                  "without transport terms: build it with moving=True (or a "
                                  "transport)")
-            self._at = (key, transport_speed, acceleration, self.prescribed(conditions.load))
-        _, transport_speed, acceleration, prescribed = self._at
-        full = prescribed.copy()
-        full[self.free] = q
-        return State(q=full, v=self.expand_rate(v), a=self.expand_rate(a), t=t,
-                     conditions=conditions, v0=transport_speed, dv0=acceleration)
+            self._speed_at = (key, transport_speed, acceleration)
+        _, transport_speed, acceleration = self._speed_at
+        return State(q=self.expand(q, conditions.load), v=self.expand_rate(v),
+                     a=self.expand_rate(a), t=t, conditions=conditions, v0=transport_speed,
+                     dv0=acceleration)
 
     def branches(self, q, v=None, a=None, t=None, conditions=None, *, previous=None,
                  stick=False):

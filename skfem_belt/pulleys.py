@@ -124,7 +124,8 @@ class Pulleys(Term):
         names = [p.name for p in self.pulleys]
         if len(set(names)) != len(names):
             raise ValueError(f"pulley names must be distinct, got {names}")
-        self.free = [k for k, p in enumerate(self.pulleys) if not p.driven]
+        self.free = np.array([k for k, p in enumerate(self.pulleys) if not p.driven],
+                             dtype=np.int64)
         self.n_dofs = len(self.free)
         self.radius = np.array([p.radius for p in self.pulleys])
 
@@ -144,7 +145,6 @@ class Pulleys(Term):
         self._dof_array = self.dofs()
         self._dof_index = np.full(len(self.pulleys), -1)
         self._dof_index[self.free] = self._dof_array
-        self._free = np.array(self.free, dtype=np.int64)    # indexing by the list converts it
         self._inertia = np.array([self.pulleys[k].inertia for k in self.free])
         self._damping = np.array([self.pulleys[k].damping for k in self.free])
         self._prescribed = None                  # (t, load, speed) and what they prescribe
@@ -174,8 +174,8 @@ class Pulleys(Term):
         _, center, velocity, angle, omega = self._prescribed
         angle, omega = angle.copy(), omega.copy()
         if self.n_dofs:
-            angle[self._free] = q_full[self._dof_array]
-            omega[self._free] = v_full[self._dof_array]
+            angle[self.free] = q_full[self._dof_array]
+            omega[self.free] = v_full[self._dof_array]
         return PulleyState(center, velocity, angle, omega, self._dof_index, self.radius)
 
     def add(self, model, s, acc):
