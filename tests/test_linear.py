@@ -67,19 +67,41 @@ def test_unknowns_of_one_node_stay_together_in_order():
     assert solver.kl == solver.ku == 11                  # RCM's two-sided walk of the loop
 
 
-def test_schur_complement_of_equal_border_rows_is_singular():
-    """Two border rows alike (and so alike after equilibration): the Schur complement is
-    singular, which the factorisation says rather than inverting it."""
+def border_rows_alike(relative_difference):
+    """The bordered band with its two border rows made alike (and so alike after
+    equilibration), the second's off-diagonal entries then changed by a relative amount."""
     J = bordered_band(m=2)
     i, j = solver_for(J.indptr, J.indices, J.shape[0]).border
     J = J.tolil()
     J[j, :] = J[i, :]
     J[i, j] = J[j, j] = J[i, i]
     J = J.tocsr()
+    row = slice(J.indptr[j], J.indptr[j + 1])
+    off_diagonal = J.indices[row] != j
+    J.data[row][off_diagonal] *= 1.0 + relative_difference
+    return J, (i, j)
+
+
+@pytest.mark.parametrize("relative_difference", [0.0, 4e-16, -1e-15])
+def test_schur_complement_of_alike_border_rows_is_singular(relative_difference):
+    """Border rows equal, or equal to a few ulps: the Schur complement is singular to working
+    precision whatever the last bits of its elimination (its pivot is judged against the size
+    of the terms that cancelled in it), which the factorisation says rather than inverting."""
+    J, (i, j) = border_rows_alike(relative_difference)
     solver = solver_for(J.indptr, J.indices, J.shape[0])
     assert sorted(solver.border) == sorted((i, j))
     with pytest.raises(SingularMatrix, match="Schur complement"):
         solver.factor(J.data)
+
+
+def test_schur_complement_of_border_rows_a_millionth_apart_is_regular():
+    """The same rows 1e-6 apart: ill-conditioned (about 1e6 times the band's), not singular;
+    it factors and solves as SuperLU does, to the accuracy its condition allows."""
+    J, _ = border_rows_alike(1e-6)
+    b = np.random.default_rng(2).standard_normal(J.shape[0])
+    x = solver_for(J.indptr, J.indices, J.shape[0]).factor(J.data).solve(b)
+    reference = spla.splu(J.tocsc()).solve(b)
+    assert np.linalg.norm(x - reference) <= 1e-6 * np.linalg.norm(reference)
 
 
 def test_small_inverse_of_the_border():
@@ -89,6 +111,10 @@ def test_small_inverse_of_the_border():
         inverse, regular = small_inverse(S)
         assert regular and np.allclose(inverse @ S, np.eye(m), atol=1e-12)
     assert not small_inverse(np.zeros((1, 1)))[1]
+    # a pivot at or below the stated size of round-off is no pivot; one above it is
+    alike = np.array([[1.0, 1.0], [1.0, 1.0 + 2.0 ** -52]])
+    assert not small_inverse(alike, zero=1e-12)[1]
+    assert small_inverse(alike + np.diag([0.0, 1e-9]), zero=1e-12)[1]
 
 
 def test_newton_refuses_an_update_of_a_matrix_singular_to_working_precision():

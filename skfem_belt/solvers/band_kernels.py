@@ -59,33 +59,38 @@ def fill_block(data, entries, rows, columns, row_scale, column_scale, block):
 
 @njit(cache=True)
 def schur_complement(D, C, Z, columns):
-    """D - C Z[columns] for the few border rows; Z's entries below the smallest normal number
-    become zeros first (the border's influence decays along the band into subnormal numbers,
-    which cost a hundred times a normal one in every later product with Z)."""
+    """D - C Z[columns] for the few border rows, and the size of what was summed into it
+    (max over entries of |D| + |C| |Z[columns]|: the scale of its round-off); Z's entries below
+    the smallest normal number become zeros first (the border's influence decays along the
+    band into subnormal numbers, which cost a hundred times a normal one in every later
+    product with Z)."""
     tiny = np.finfo(np.float64).tiny
     for i in range(Z.shape[0]):
         for j in range(Z.shape[1]):
             if abs(Z[i, j]) < tiny:
                 Z[i, j] = 0.0
     S = D.copy()
+    summed = np.abs(D)
     for i in range(C.shape[0]):
         for k in range(columns.size):
             c = C[i, k]
             if c != 0.0:
                 for j in range(Z.shape[1]):
                     S[i, j] -= c * Z[columns[k], j]
-    return S
+                    summed[i, j] += abs(c * Z[columns[k], j])
+    return S, summed.max()
 
 
 @njit(cache=True)
-def small_inverse(S):
+def small_inverse(S, zero=0.0):
     """The inverse of a small matrix (the border's Schur complement, a few rows) by
-    Gauss-Jordan elimination with partial pivoting, and whether it is regular."""
+    Gauss-Jordan elimination with partial pivoting, and whether it is regular: every pivot
+    finite and larger in size than ``zero`` (the size below which an entry is round-off)."""
     m = S.shape[0]
     A, inverse = S.copy(), np.eye(m)
     for k in range(m):
         p = k + np.argmax(np.abs(A[k:, k]))
-        if A[p, k] == 0.0 or not np.isfinite(A[p, k]):
+        if not abs(A[p, k]) > zero or not np.isfinite(A[p, k]):
             return inverse, False
         for j in range(m):
             A[k, j], A[p, j] = A[p, j], A[k, j]

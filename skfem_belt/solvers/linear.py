@@ -29,6 +29,13 @@ class SingularMatrix(RuntimeError):
     pass
 
 
+# A pivot of the border's Schur complement below this fraction of the terms summed into it is
+# round-off, not a value: the subtraction D - C Z cancels them to a few ulps times their
+# number, whatever the machine's order of summation (an exactly singular border factors to
+# pivots of 1e-16..1e-15 of that scale, or to exact zeros, by luck of the last bits).
+SCHUR_PIVOT_TOLERANCE = 1e-12
+
+
 class BandedBordered:
     """Solver for CSR matrices on one pattern (``indptr``, ``indices``, size n)."""
 
@@ -113,8 +120,8 @@ class _Factors:
             fill_block(data, *s._C, self.border_scale, self.inner_scale[s._C_columns], self.C)
             fill_block(data, *s._D, self.border_scale, self.border_scale, D)
             self.Z = self._band_solve(B)
-            self.schur_inverse, regular = small_inverse(
-                schur_complement(D, self.C, self.Z, s._C_columns))
+            schur, summed = schur_complement(D, self.C, self.Z, s._C_columns)
+            self.schur_inverse, regular = small_inverse(schur, SCHUR_PIVOT_TOLERANCE * summed)
             if not regular:
                 raise SingularMatrix("the border's Schur complement is singular")
 
