@@ -184,7 +184,11 @@ def test_pattern_reproduces_the_free_block(closed):
     expect = Ad[free][:, free]
     got = pattern.matrix(pattern.data_of(A))
     assert got.shape == (free.size, free.size)
-    assert np.array_equal(got.toarray(), expect)      # sums of the same numbers: exactly equal
+    # sums of the same numbers, up to four at a node shared by blocks and the diagonal, in an
+    # order that may differ: equal to the round-off of four terms
+    assert np.allclose(got.toarray(), expect, rtol=0.0, atol=4 * np.finfo(float).eps
+                       * np.abs(expect).max())
+    assert np.array_equal(got.toarray() != 0.0, expect != 0.0)
     # the pattern holds every structural non-zero, and the free part of a full vector
     assert pattern.nnz >= np.count_nonzero(expect)
     v = np.arange(n_full, dtype=float)
