@@ -262,13 +262,29 @@ class RollContact(Term):
     def report(self, model, q_full, v_full, t, v0, conditions=None):
         """Per pulley: belt torque and force on it; friction power; active points."""
         point, pulley, out, _ = self._evaluate(q_full, v_full, t, v0, conditions)
+        report = self._per_pulley(pulley, out)
+        report.update(active=int(point.size),
+                      slipping=int(np.sum(out[:, kernel.BRANCH] >= self.SLIP_FORWARD)))
+        return report
+
+    def exchange(self, model, s, acc):
+        """``add`` at state s (the frozen branches ``s.active`` if given), and what the
+        contact exchanged there: the ``report``'s torques, forces and friction power, and
+        ``convected_friction_power``, the friction force's power in the material's transport
+        through the mesh, F_T . v0 p_c' [W] (see ``balance``)."""
+        point, pulley, out, _ = self._run(s.q, s.v, s.t, s.v0, s.conditions, s.active, acc)
+        on = out[:, kernel.ON] > 0.0
+        report = self._per_pulley(pulley[on], out[on])
+        report["convected_friction_power"] = float(
+            np.sum(out[on, kernel.CONVECTED_FRICTION_POWER]))
+        return report
+
+    def _per_pulley(self, pulley, out):
         torque = -np.bincount(pulley, weights=out[:, kernel.MOMENT], minlength=self.n_pulleys)
         force = -np.stack([np.bincount(pulley, weights=out[:, col], minlength=self.n_pulleys)
                            for col in (kernel.FORCE_X, kernel.FORCE_Y)], axis=1)
         return {"torque": torque, "force": force,
-                "friction_power": float(np.sum(out[:, kernel.FRICTION_POWER])),
-                "active": int(point.size),
-                "slipping": int(np.sum(out[:, kernel.BRANCH] >= self.SLIP_FORWARD))}
+                "friction_power": float(np.sum(out[:, kernel.FRICTION_POWER]))}
 
     def rolling_rates(self, model, s):
         """Angular velocities at which the free pulleys would roll with the belt without slip
@@ -286,12 +302,14 @@ class RollContact(Term):
                                                  / np.sum(weight[sel]) / state.radius[k])
         return rates
 
-    def history(self, model, q_full, v_full, t):
+    def applied(self, model, q_full, v_full, t):
         """<name>.torque (the belt's on the pulley) [N m], <name>.force_x/_y [N], and powers [W]:
         drive_power (into driven pulleys, -torque omega), shift_power (by the centre motions),
-        friction_power (dissipated, F_T . (v_roll - v_c) >= 0); contact and slipping points."""
+        friction_power (dissipated, F_T . (v_roll - v_c) >= 0)."""
         report = self.report(model, q_full, v_full, t, model.speed(t)[0])
-        state = self.pulleys.state(q_full, v_full, t)
+        return self._applied(report, self.pulleys.state(q_full, v_full, t))
+
+    def _applied(self, report, state):
         out = {}
         drive = shift = 0.0
         for k, p in enumerate(self.pulleys.pulleys):
@@ -300,8 +318,19 @@ class RollContact(Term):
             if p.driven:
                 drive -= report["torque"][k] * state.omega[k]
             shift -= report["force"][k] @ state.center_velocity[k]
-        out.update(drive_power=drive, shift_power=shift, friction_power=report["friction_power"],
-                   contact_points=report["active"], slipping_points=report["slipping"])
+        out.update(drive_power=drive, shift_power=shift, friction_power=report["friction_power"])
+        return out
+
+    def history(self, model, q_full, v_full, t):
+        """<name>.torque_end, <name>.force_x_end/_y_end: the belt's torque [N m] and force [N]
+        on each pulley at the state itself (``applied`` has them where a time step applies
+        them); contact_points and slipping_points."""
+        report = self.report(model, q_full, v_full, t, model.speed(t)[0])
+        out = {}
+        for k, p in enumerate(self.pulleys.pulleys):
+            out[f"{p.name}.torque_end"] = report["torque"][k]
+            out[f"{p.name}.force_x_end"], out[f"{p.name}.force_y_end"] = report["force"][k]
+        out.update(contact_points=report["active"], slipping_points=report["slipping"])
         return out
 
     def fields(self, model, q_full, x, t=None, v_full=None, v0=None):

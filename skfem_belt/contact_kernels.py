@@ -34,11 +34,13 @@ OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD = 0, 1, 2, 3
 # in contact (1.0 / 0.0), branch by the law, F on the belt (x, y), F_T . t_roll, tangential
 # slip rate (v_roll - v_c) . t_roll, d x F, gap (eq 41), the slip speed the law compares with
 # its bound (|v_roll - v_c| or |slip rate|), friction power F_T . (v_roll - v_c), and the unit
-# direction of the slip velocity the law uses (x, y)
+# direction of the slip velocity the law uses (x, y), and the power of the friction force in
+# the transport of the material through the mesh, F_T . v0 p_c' (v_c less the mesh-point rate
+# of p_c: what an energy balance in mesh-point velocities books to the transport)
 COLUMNS = ("on", "branch", "force_x", "force_y", "friction", "slip_rate", "moment", "gap",
-           "slip_speed", "friction_power", "slip_x", "slip_y")
+           "slip_speed", "friction_power", "slip_x", "slip_y", "convected_friction_power")
 (ON, BRANCH, FORCE_X, FORCE_Y, FRICTION, SLIP_RATE, MOMENT, GAP, SLIP_SPEED, FRICTION_POWER,
- SLIP_X, SLIP_Y) = range(len(COLUMNS))
+ SLIP_X, SLIP_Y, CONVECTED_FRICTION_POWER) = range(len(COLUMNS))
 
 # what roll_contact is given, grouped
 Points = namedtuple("Points", "shapes dofs element area half_thickness")
@@ -53,9 +55,11 @@ Target = namedtuple("Target", "assemble jacobian residual element_positions coup
 """Where forces go: residual (full), and with ``jacobian`` cK K into dataK, cC C into dataC
 at pattern positions per element (8, 8) or per coupled (free pulley, element) block (9, 9)."""
 
-SurfacePoint = namedtuple("SurfacePoint", "y d rho gap v_c tangent stretch slope_rate")
+SurfacePoint = namedtuple("SurfacePoint",
+                          "y d rho gap v_c tangent stretch slope_rate convection")
 """Kinematics of a contact point against a pulley: offset y, d = p_c - m, |d|, gap, v_c,
-unit tangent t, |r'| and the material rate of the slope r'_t + v0 r''."""
+unit tangent t, |r'|, the material rate of the slope r'_t + v0 r'' and v0 p_c', the part of
+v_c that the transport adds to the mesh point's rate."""
 ContactForce = namedtuple("ContactForce", "F friction slip_rate slip_speed power branch "
                                           "slip_direction")
 """The force on the belt and what the output reports of it (see COLUMNS)."""
@@ -101,8 +105,10 @@ def surface_point(points, pt, q, v, center, radius, v0, Dn):
     # v_c = p_c_t + v0 p_c' = r_t + v0 r' + y dn/dr' (r'_t + v0 r'')  (eq 48)
     vc0 = u0 + v0 * a0 + y * (Dn[0, 0] * ar0 + Dn[0, 1] * ar1)
     vc1 = u1 + v0 * a1 + y * (Dn[1, 0] * ar0 + Dn[1, 1] * ar1)
+    cv0 = v0 * (a0 + y * (Dn[0, 0] * b0 + Dn[0, 1] * b1))
+    cv1 = v0 * (a1 + y * (Dn[1, 0] * b0 + Dn[1, 1] * b1))
     return SurfacePoint(y, (d0, d1), rho, rho - radius, (vc0, vc1), (t0, t1), stretch,
-                        (ar0, ar1))
+                        (ar0, ar1), (cv0, cv1))
 
 
 @njit(cache=True, inline="always")
@@ -419,6 +425,9 @@ def _roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, tar
         out[i, MOMENT] = moment
         out[i, SLIP_SPEED], out[i, FRICTION_POWER] = force.slip_speed, force.power
         out[i, SLIP_X], out[i, SLIP_Y] = force.slip_direction
+        fN = law.c_c * area * (-kin.gap)             # F_T = F - F_N, F_N along n_roll = d / rho
+        out[i, CONVECTED_FRICTION_POWER] = ((F0 - fN * kin.d[0] / kin.rho) * kin.convection[0]
+                                            + (F1 - fN * kin.d[1] / kin.rho) * kin.convection[1])
         if not target.assemble:
             continue
         add_force(points, pt, kin.y, Dn, force.F, moment, rolls.dof[pl], target.residual)

@@ -281,6 +281,10 @@ class BeltModel:
         return np.concatenate([term.branches(self, state, old.get(id(term)), stick=stick)
                                for term in self._switching])
 
+    def frozen_branches(self, active):
+        """{id(term): its part of ``active``} (a ``branches`` array; None: {})."""
+        return {} if active is None else self._split_branches(active)
+
     def _split_branches(self, active):
         out, start = {}, 0
         for term in self._switching:
@@ -338,6 +342,12 @@ class BeltModel:
 
     def term_history(self, q_full, v_full, t):
         return postprocess.term_history(self, q_full, v_full, t)
+
+    def term_state(self, q_full, v_full, t):
+        return postprocess.term_state(self, q_full, v_full, t)
+
+    def term_applied(self, q_full, v_full, t):
+        return postprocess.term_applied(self, q_full, v_full, t)
 
     def fields(self, q_full, x, v_full=None, t=None, v0=None):
         return postprocess.fields(self, q_full, x, v_full, t, v0)

@@ -56,10 +56,26 @@ def term_fields(model, q_full, x, t=None, v_full=None, v0=None):
 
 
 def term_history(model, q_full, v_full, t):
-    """History columns of the terms (pulley angles and torques, powers, ...)."""
+    """History columns of the terms (pulley angles and torques, powers, ...): their state
+    and what they apply, both at this state."""
+    out = term_state(model, q_full, v_full, t)
+    out.update(term_applied(model, q_full, v_full, t))
+    return out
+
+
+def term_state(model, q_full, v_full, t):
+    """The terms' ``history`` columns (pulley angles, contact points, ...)."""
     out = {}
     for term in model.terms:
         out.update(term.history(model, q_full, v_full, t))
+    return out
+
+
+def term_applied(model, q_full, v_full, t):
+    """The terms' ``applied`` columns (torques, forces, powers)."""
+    out = {}
+    for term in model.terms:
+        out.update(term.applied(model, q_full, v_full, t))
     return out
 
 

@@ -212,23 +212,34 @@ class Pulleys(Term):
         return {"pulley_kinetic": float(0.5 * self._inertia @ v_full[self._dof_array] ** 2)}
 
     def history(self, model, q_full, v_full, t):
-        """<name>.angle [rad] and <name>.omega [rad/s] of every pulley; load_power [W]."""
+        """<name>.angle [rad] and <name>.omega [rad/s] of every pulley."""
         state = self.state(q_full, v_full, t)
         out = {}
         for k, p in enumerate(self.pulleys):
             out[f"{p.name}.angle"] = state.angle[k]
             out[f"{p.name}.omega"] = state.omega[k]
-        out["load_power"] = self.load_power(v_full, t)
         return out
 
-    def load_power(self, v_full, t):
-        """Power of the load torques and bearing damping (negative: taken out of the drive)."""
+    def resisting_torques(self, v_full, t):
+        """(load, damping) over the free pulleys [N m]: the load torque T_load(t) sgn(omega)
+        and the bearing damping torque c omega, as the equations have them (positive against
+        a positive rotation)."""
+        omega = v_full[self._dof_array]
+        return self._load(t, omega)[0], self._damping * omega
+
+    def applied(self, model, q_full, v_full, t):
+        """<name>.load_torque and <name>.damping_torque [N m] of every free pulley
+        (``resisting_torques``) and load_power [W], the power of both (negative: taken out of
+        the drive)."""
         if not self.n_dofs:
-            return 0.0
-        omega = v_full[self.dofs()]
-        load, _ = self._load(t, omega)
-        damping = np.array([self.pulleys[k].damping for k in self.free])
-        return float(-(load + damping * omega) @ omega)
+            return {"load_power": 0.0}
+        load, damping = self.resisting_torques(v_full, t)
+        out = {}
+        for i, k in enumerate(self.free):
+            out[f"{self.pulleys[k].name}.load_torque"] = load[i]
+            out[f"{self.pulleys[k].name}.damping_torque"] = damping[i]
+        out["load_power"] = float(-(load + damping) @ v_full[self._dof_array])
+        return out
 
     def describe(self):
         parts = []

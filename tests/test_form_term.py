@@ -294,7 +294,7 @@ def test_power_and_energy_of_a_term():
     q = model.expand(model.initial() + 1e-3 * rng.standard_normal(model.n))
     v = model.expand_rate(rng.standard_normal(model.n))
     f, _ = _term_only(model, term, q[model.free], v[model.free], False)
-    power = term.history(model, q, v, 0.0)["spring.power"]
+    power = term.applied(model, q, v, 0.0)["spring.power"]
     assert np.isclose(power, -f @ v[model.free], rtol=1e-12)
     d = q[:model.n_belt] - model.reference
     mass = model.belt_matrix(forms.mass, rhoA=1.0)[:model.n_belt, :model.n_belt]

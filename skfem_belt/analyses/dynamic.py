@@ -4,6 +4,7 @@ import numpy as np
 
 from .. import diagnostics
 from ..adapt import AdaptSettings, adapt, model_on_nodes
+from ..balance import ENERGY_GAIN, EnergyBalance, EnergyGuard
 from ..beltpath import read_mesh
 from ..build import node_of
 from ..contact import RollContact
@@ -138,6 +139,7 @@ class Recorder:
         self.iterations = 0
         self.time_error_max = 0.0       # of the steps of this run (after a resume: since it)
         self.restart_parts = []         # callables: further arrays a resumed run needs
+        self.balance = None             # the run's ``EnergyBalance``, booked before each row
 
     @staticmethod
     def probe_x(probe, model):
@@ -160,7 +162,11 @@ class Recorder:
         row.update({f"{k}_energy": v for k, v in energies.items()})
         row["belt_angular_momentum"] = self.model.angular_momentum(q_full, v_full, t)
         row["tangential_displacement"] = self.model.tangential_displacement(q_full)
-        row.update(self.model.term_history(q_full, v_full, t))
+        row.update(self.model.term_state(q_full, v_full, t))
+        # torques, forces and powers where the step enforced its equations (the initial
+        # state's own at the start): what the scheme applied over the step
+        row.update(self.balance.applied)
+        row.update(self.balance.works)
         for name, x, quantities in self.probes:
             f = self.model.fields(q_full, np.array([x]), v_full, t)
             row.update({f"{name}.{qty}": f[qty][0] for qty in quantities})
@@ -257,6 +263,7 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
             adapt_warnings = [summary["adapt"]["warning"]] if "warning" in summary["adapt"] else []
     recorder = Recorder(out, scene, model)
     failure, last, interrupted = None, None, False
+    balance = guard = None
     watch = landings = None             # oversized steps and landings, without a time tolerance
     stats = Stats()                     # counted into as the loop goes: kept if it stops
     ticker = getattr(progress, "time_step", None)   # a progress bar that wants every step
@@ -267,6 +274,7 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
     contact_watch = None
 
     def observe(step):
+        balance(step)                   # before drift control steers the transport speed
         if drift is not None:
             drift(step)
         recorder(step)
@@ -288,6 +296,10 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
                 if drift is not None:
                     with np.load(out / "state.npz") as saved:
                         drift.restore(saved)
+                balance = EnergyBalance(model, last.q, last.v, last.t)
+                with np.load(out / "state.npz") as saved:
+                    balance.restore(saved)
+                recorder.balance = balance
                 recorder.resume(last)
                 summary["resumed_at_t"] = last.t
             else:
@@ -295,6 +307,7 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
                 summary.update(note)
                 last = _Start(q0, v0)
                 start_warnings = diagnostics.at_start(model, model.expand(q0), analysis["dt"])
+                balance = recorder.balance = EnergyBalance(model, q0, v0, 0.0)
                 recorder(last)
                 contact = model.term_of(RollContact)
                 if contact is not None:
@@ -307,9 +320,11 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
                         names = [p.name for p in model.term_of(Pulleys).pulleys]
                         landings = LandingWatch(model, contact, names, groups[DISPLACEMENT][1],
                                                 q0, v0)
+            recorder.restart_parts.append(balance.state)
+            guard = EnergyGuard(control, balance)
             if last.t < analysis["t_end"]:
                 last = integrate(model, last.q, last.v, last.t, analysis["t_end"], scheme,
-                                 control, settings, observer=observe, a0=last.a,
+                                 guard, settings, observer=observe, a0=last.a,
                                  stops=model.breakpoints(), progress=progress, stats=stats,
                                  active0=last.active, control_state=last.control)
     except _Stopped as stopped:
@@ -321,6 +336,8 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
         last = err.last if err.last is not None else last
     except SolverError as err:
         failure = str(err)
+        if guard is not None and guard.last_gain is not None and f"({ENERGY_GAIN})" in failure:
+            failure = guard.explain()
         last = err.last if err.last is not None else last
     finally:
         if last is not None:
@@ -339,7 +356,11 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
                                         if landings is not None else [])
                                      + (contact_watch.warnings() if contact_watch else [])
                                      + diagnostics.at_state(model, q_full, v_full, last.t,
-                                                            model.speed(last.t)[0]))})
+                                                            model.speed(last.t)[0])
+                                     + (balance.warnings() if balance is not None else []))})
+    if balance is not None:
+        summary["balance"] = balance.summary(
+            {f"{k}_energy": v for k, v in model.energies(q_full, v_full, last.t).items()})
     if failure:
         summary["error"] = failure
     summary["interrupted"] = interrupted

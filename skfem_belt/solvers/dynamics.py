@@ -83,6 +83,8 @@ class Step:
     time_error: float = 0.0
     active: np.ndarray = None
     control: dict = None
+    start: tuple = None
+    stage: tuple = None
 
     @property
     def iterations(self):
@@ -385,7 +387,9 @@ def _attempt(problem, scheme, settings, q, v, a, t, h, ends, index, factors, act
     v_new, a_new = scheme.rates(result.x, q, v, a, h)
     error = scheme.local_error(a_new, a, h)
     step = Step(ends, result.x, v_new, a_new, h, index + 1, result.work, result.updates, error,
-                float(np.max(np.abs(error) / problem.dof_scale, initial=0.0)))
+                float(np.max(np.abs(error) / problem.dof_scale, initial=0.0)),
+                active=result.active, start=(q, v, a, t),
+                stage=scheme.stage(result.x, v_new, a_new, q, v, a, t, h))
     return result, kept, step, ""
 
 

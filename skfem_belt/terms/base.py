@@ -50,6 +50,9 @@ Its own DOFs, outputs and capabilities
                           the branch of each switching point, and evaluates on the frozen
                           branches ``state.active`` when given (see ``solvers.newton``)
     energies(), history(), fields()   {name: value} for history.csv, profiles and frames
+    applied()             {name: value} of what the term applies (forces, torques, powers):
+                          a dynamic history evaluates it where each step enforces its
+                          equations (``Step.stage``), ``history`` at the step's end
     breakpoints()         times where its prescribed functions have kinks
     describe()            one line for ``skfem-belt check``
 
@@ -245,6 +248,9 @@ class Term:
         return {}
 
     def history(self, model, q_full, v_full, t):
+        return {}
+
+    def applied(self, model, q_full, v_full, t):
         return {}
 
     def fields(self, model, q_full, x, t=None, v_full=None, v0=None):

@@ -286,7 +286,7 @@ class FormTerm(Term):
         w = self._w(q_full, v_full, t, model.speed(t)[0])
         return {self.name: float(self.forms["energy"].assemble(self.batch.basis, **w))}
 
-    def history(self, model, q_full, v_full, t):
+    def applied(self, model, q_full, v_full, t):
         """``<name>.power`` = -f_term . q_t [W], the power the term puts into the belt."""
         f = self.element_forces(q_full, v_full, t, model.speed(t)[0])
         return {f"{self.name}.power": -float(np.sum(f * v_full[self.element_dofs]))}

@@ -13,6 +13,7 @@ from skfem import FacetBasis
 
 from .. import forms
 from .base import Term
+from .inertia import BeltInertia
 
 FORMS = ("eq30", "eq29")
 
@@ -54,6 +55,17 @@ class TransportInertia(Term):
         acc.add_data("C", self._gyroscopic_data, 2.0 * s.v0)
         acc.add_data("K", self._stiffness_data, s.v0**2)
         acc.add_data("K", self._gyroscopic_data, s.dv0)
+
+    def energies(self, model, q_full, v_full, t):
+        """transport: the kinetic energy of the mesh points, 1/2 q_t . M q_t, less the
+        material's (``BeltInertia``'s, eq 19).  The discrete equations balance the energy in
+        mesh-point velocities (see ``balance``); with this the energy columns sum to it, while
+        kinetic_energy stays the material's."""
+        inertia = model.term_of(BeltInertia)
+        if inertia is None:
+            return {}
+        mesh_points = 0.5 * float(v_full @ (inertia.matrix @ v_full))
+        return {"transport": mesh_points - inertia.energies(model, q_full, v_full, t)["kinetic"]}
 
     def history(self, model, q_full, v_full, t):
         """v0: the transport speed [m/s] (steered by ``drift.DriftControl`` when it follows a
