@@ -52,7 +52,9 @@ class EnergyBalance:
     ``measure(step)`` computes a step's works, numerical work and the terms' applied values at
     its stage (``terms.base.Term.applied``) before the step is accepted (while the transport
     speed is the one it was solved with); ``__call__(step)`` books an accepted step.
-    ``works`` holds the cumulative works [J] by column name, ``energies`` the end state's."""
+    ``works`` holds the cumulative works [J] by column name; ``energies`` the last booked
+    state's energies by term, ``energy_columns`` by name (as ``model.energies``), ``applied``
+    the applied values of its step."""
 
     def __init__(self, model, q, v, t):
         self.model = model
@@ -69,10 +71,9 @@ class EnergyBalance:
         names.append(NUMERICAL_WORK)
         self.works = dict.fromkeys(names, 0.0)
         self.residual = 0.0                 # sum of R . dq [J]
-        self.energies = self._energies(q_full, v_full, t)
+        self.energies, self.energy_columns = self._energies(q_full, v_full, t)
         self.initial_energy = sum(self.energies.values())
         self.applied = model.term_applied(q_full, v_full, t)
-        self.input_so_far = 0.0             # works that put energy in, so far [J]
         self._pending = None                # (step, energies at its end, works, residual, applied)
 
     @staticmethod
@@ -85,15 +86,17 @@ class EnergyBalance:
         return "other"
 
     def _energies(self, q_full, v_full, t):
-        """{term id: its energies summed} at a state (transport's with the inertia's)."""
-        out = {}
+        """({term id: its energies summed}, {name: energy}) at a state (the transport's
+        energy booked with the inertia's)."""
+        by_term, columns = {}, {}
+        inertia = id(self.model.term_of(BeltInertia))
         for term in self.model.terms:
             if self._stored[id(term)]:
-                key = id(self.model.term_of(BeltInertia)) if self._kind(term) == "transport" \
-                    else id(term)
-                out[key] = out.get(key, 0.0) + sum(term.energies(self.model, q_full, v_full,
-                                                                 t).values())
-        return out
+                values = term.energies(self.model, q_full, v_full, t)
+                columns.update(values)
+                key = inertia if self._kind(term) == "transport" else id(term)
+                by_term[key] = by_term.get(key, 0.0) + sum(values.values())
+        return by_term, columns
 
     def measure(self, step):
         """(numerical work, scale) of ``step`` [J]: what the scheme added, and the energy the
@@ -106,18 +109,23 @@ class EnergyBalance:
         dq = q1_full - model.expand(q0)
         state = model.state(qb, vb, ab, tb)
         frozen = model.frozen_branches(step.active)
-        energies = self._energies(q1_full, v1_full, step.t)
+        energies, columns = self._energies(q1_full, v1_full, step.t)
         works = dict.fromkeys(self.works, 0.0)
         residual = 0.0
+        applied = {}
         for term in model.terms:
             if not term.applies(state):
                 continue
             state.active = frozen.get(id(term))
             acc = Accumulator(model.n_full, model.pattern.nnz, False)
             kind = self._kind(term)
-            exchange = term.exchange(model, state, acc) if kind == "contact" else None
-            if kind != "contact":
+            exchange = None
+            if kind == "contact":
+                exchange = term.exchange(model, state, acc)
+                applied.update(term.applied_of(exchange, state))
+            else:
                 term.add(model, state, acc)
+                applied.update(term.applied(model, state.q, state.v, tb))
             share = float(acc.residual @ dq)
             residual += share
             if kind == "transport":
@@ -130,8 +138,7 @@ class EnergyBalance:
                 change = energies.get(id(term), 0.0) - self.energies.get(id(term), 0.0)
                 passed = self._passed(term, kind, state, step, exchange, works)
                 works[NUMERICAL_WORK] += change - passed - share
-        applied = model.term_applied(model.expand(qb), model.expand_rate(vb), tb)
-        self._pending = (step, energies, works, residual, applied)
+        self._pending = (step, (energies, columns), works, residual, applied)
         scale = (sum(abs(e) for e in self.energies.values())
                  + sum(abs(energies[k] - self.energies.get(k, 0.0)) for k in energies)
                  + sum(abs(w) for name, w in works.items() if name != NUMERICAL_WORK))
@@ -170,13 +177,12 @@ class EnergyBalance:
         """Book the accepted ``step`` (measured last by ``measure``, or now)."""
         if self._pending is None or self._pending[0] is not step:
             self.measure(step)
-        _, energies, works, residual, self.applied = self._pending
+        _, (energies, self.energy_columns), works, residual, self.applied = self._pending
         self._pending = None
         for name, value in works.items():
             self.works[name] += value
         self.residual += residual
         self.energies = energies
-        self.input_so_far = self.input_work()
 
     def state(self):
         """What a resumed run needs (numbers for state.npz): the works so far, the residual

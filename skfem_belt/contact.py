@@ -309,6 +309,10 @@ class RollContact(Term):
         report = self.report(model, q_full, v_full, t, model.speed(t)[0])
         return self._applied(report, self.pulleys.state(q_full, v_full, t))
 
+    def applied_of(self, exchange, s):
+        """``applied`` from an ``exchange`` at state s (the law run once)."""
+        return self._applied(exchange, self.pulleys.state(s.q, s.v, s.t, s.conditions))
+
     def _applied(self, report, state):
         out = {}
         drive = shift = 0.0

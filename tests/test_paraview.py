@@ -13,6 +13,7 @@ import pytest
 import skfem_belt as sb
 from skfem_belt import output
 from skfem_belt.analyses.dynamic import Recorder
+from skfem_belt.balance import EnergyBalance
 from skfem_belt.output import QUANTITIES, RIM_POINTS, PvdSeries
 
 pv = pytest.importorskip("pyvista")
@@ -139,6 +140,7 @@ def test_a_stopped_run_does_not_append_its_start_after_later_frames(tmp_path, dr
     model = drive.model
     recorder = Recorder(tmp_path, scene, model)
     q, v = model.initial(), np.zeros(model.n)
+    recorder.balance = EnergyBalance(model, q, v, 0.0)      # the rows' energies and works
 
     def step(t, index):
         return SimpleNamespace(t=t, q=q, v=v, a=None, h=1e-3, iterations=1, index=index,

@@ -156,7 +156,7 @@ class Recorder:
 
     def row(self, step):
         t, q_full, v_full = step.t, self.model.expand(step.q), self.model.expand_rate(step.v)
-        energies = self.model.energies(q_full, v_full, t)
+        energies = self.balance.energy_columns         # of this step's end, booked before
         row = {"t": t, "dt": step.h, "newton_iterations": step.iterations,
                "time_error": step.time_error}
         row.update({f"{k}_energy": v for k, v in energies.items()})
