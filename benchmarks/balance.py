@@ -45,15 +45,23 @@ def measures(run):
     work = sum(v for k, v in h.items() if k.endswith("_work"))
     balance = run.summary["balance"]
     input_work = balance["input_work_J"]
-    steady = t >= 0.8
+    # over 0.8-1 s, each row weighted by its step (a row holds its step's value): the
+    # torque column's mean, and what the pulley's equation says it is
+    first = np.flatnonzero(t >= 0.8)[0]
+
+    def mean(y):
+        return np.sum(dt[first + 1:] * y[first + 1:]) / (t[-1] - t[first])
+
+    expected = (mean(h["driven.load_torque"] + h["driven.damping_torque"])
+                + INERTIA * (h["driven.omega"][-1] - h["driven.omega"][first]) / (t[-1] - t[first]))
     return {"impulse": np.trapezoid(applied, t) / change - 1.0,
             "impulse_sum": np.sum(dt[1:] * applied[1:]) / change - 1.0,
             "impulse_end": np.trapezoid(at_end, t) / change - 1.0,
             "energy": np.max(np.abs(energy - energy[0] - work)) / input_work,
             "numerical": balance["numerical_share"], "input": input_work,
             "drive": np.trapezoid(h["drive_power"], t) / h["drive_work"][-1] - 1.0,
-            "load_mean": (np.mean(h["driven.torque"][steady]),
-                          np.mean(h["driven.torque_end"][steady])),
+            "late": (mean(h["driven.torque"]), mean(h["driven.torque_end"]), expected,
+                     np.std(h["driven.torque"][first:])),
             "rejections": run.summary["stats"]["rejections"].get("energy_gain", 0),
             "steps": run.summary["steps"], "wall": run.wall}
 
@@ -73,7 +81,7 @@ def main():
         rows.append([kind, f"{1e3 * dt:g}", f"{rho:g}", m["steps"], m["rejections"],
                      f"{m['impulse']:.2e}", f"{m['impulse_sum']:.2e}", f"{m['impulse_end']:.2e}",
                      f"{m['energy']:.1e}", f"{m['numerical']:.2e}", f"{m['input']:.2f}",
-                     f"{m['drive']:.1e}", "%.4f (%.4f)" % m["load_mean"], f"{m['wall']:.0f}"])
+                     f"{m['drive']:.1e}", "%.4f (%.4f) / %.4f, %.2f" % m["late"], f"{m['wall']:.0f}"])
     lines = ["# Balance laws on the history of the paper's transport-element drive", "",
              "`python benchmarks/balance.py` (`skfem_belt/balance.py`; README: Energy, works and "
              "powers). Scene: examples/paper_belt_drive_ale.toml, 1 s; *loaded*: a load torque "
@@ -86,11 +94,13 @@ def main():
              "input work; numerical: numerical_work / input work (negative: dissipated)",
              "- drive: trapz(drive_power, t) / drive_work - 1; energy_gain: steps rejected "
              "for adding energy (none expected here); torque: the driven pulley's torque column "
-             "averaged over 0.8-1 s (in brackets torque_end), against the load (3 N m, 4 N m) "
-             "plus the bearing's 0.05 omega", "",
+             "averaged over 0.8-1 s (the rows weighted by dt; in brackets torque_end), against "
+             "what its equation says: the mean load_torque + damping_torque plus I delta omega "
+             "/ 0.2 s, and the torque column's standard deviation there (the driven pulley "
+             "still oscillates: a window's mean is not the load)", "",
              table(["scene", "dt [ms]", "rho_inf", "steps", "energy_gain", "impulse",
                     "impulse (sum)", "impulse (end)", "energy", "numerical", "input [J]",
-                    "drive", "torque t >= 0.8 s (end)", "wall [s]"], rows), "",
+                    "drive", "torque 0.8-1 s (end) / equation, std", "wall [s]"], rows), "",
              f"Run time {elapsed():.0f} s.  Machine: " + ", ".join(
                  f"{k} {v}" for k, v in machine().items()), ""]
     REPORT.write_text("\n".join(lines))
