@@ -103,10 +103,9 @@ class EnergyBalance:
         step turned over (the stored energies at its start, their changes and the agents'
         works)."""
         model = self.model
-        q0, v0, _, t0 = step.start
         qb, vb, ab, tb = step.stage
         q1_full, v1_full = model.expand(step.q), model.expand_rate(step.v)
-        dq = q1_full - model.expand(q0)
+        dq = q1_full - model.expand(step.start[0])
         state = model.state(qb, vb, ab, tb)
         frozen = model.frozen_branches(step.active)
         energies, columns = self._energies(q1_full, v1_full, step.t)
@@ -136,7 +135,7 @@ class EnergyBalance:
                 works[f"{term.name}_work"] -= share
             else:
                 change = energies.get(id(term), 0.0) - self.energies.get(id(term), 0.0)
-                passed = self._passed(term, kind, state, step, exchange, works)
+                passed = self._passed(term, kind, state, step, dq, exchange, works)
                 works[NUMERICAL_WORK] += change - passed - share
         self._pending = (step, (energies, columns), works, residual, applied)
         scale = (sum(abs(e) for e in self.energies.values())
@@ -144,33 +143,28 @@ class EnergyBalance:
                  + sum(abs(w) for name, w in works.items() if name != NUMERICAL_WORK))
         return works[NUMERICAL_WORK], scale
 
-    def _passed(self, term, kind, state, step, exchange, works):
+    def _passed(self, term, kind, state, step, dq, exchange, works):
         """The works a term passes on over the step (added into ``works``), their sum."""
         before = sum(works.values())
-        h = step.h
-        if kind == "elastica" and term.K0_release is not None:
-            t0, t1 = step.start[3], step.t
-            if term.curvature_factor(t0) != term.curvature_factor(t1):
-                q = state.q[:self.model.n_belt]
-                works["release_work"] += (term.kernel.energy(q, term._K0_at(t1))
-                                          - term.kernel.energy(q, term._K0_at(t0)))
+        t0, t1 = step.start[3], step.t
+        if kind == "elastica" and term.curvature_factor(t0) != term.curvature_factor(t1):
+            q = state.q[:self.model.n_belt]
+            works["release_work"] += term.strain_energy(q, t1) - term.strain_energy(q, t0)
         elif kind == "pulleys" and term.n_dofs:
             load, damping = term.resisting_torques(state.v, state.t)
-            dofs = term.dofs()
-            dtheta = self.model.expand(step.q)[dofs] - self.model.expand(step.start[0])[dofs]
+            dtheta = dq[term.dofs()]
             works["load_work"] -= float(load @ dtheta)
             works["damping_work"] -= float(damping @ dtheta)
         elif kind == "contact":
-            t0, t1 = step.start[3], step.t
             for k, p in enumerate(term.pulleys.pulleys):
                 if p.driven:
                     works["drive_work"] -= exchange["torque"][k] * (p.omega_at(t1)[0]
                                                                     - p.omega_at(t0)[0])
                 works["shift_work"] -= float(exchange["force"][k]
                                              @ (p.center_at(t1)[0] - p.center_at(t0)[0]))
-            works["friction_work"] -= h * exchange["friction_power"]
+            works["friction_work"] -= step.h * exchange["friction_power"]
             if self.model.moving:
-                works[TRANSPORT_WORK] -= h * exchange["convected_friction_power"]
+                works[TRANSPORT_WORK] -= step.h * exchange["convected_friction_power"]
         return sum(works.values()) - before
 
     def __call__(self, step):
@@ -218,9 +212,12 @@ class EnergyBalance:
                 "numerical_share": share}
 
     def warnings(self):
+        """A warning when the numerical work is more than 1 % of the input work (or, where
+        next to nothing is put in, of a millionth of the energy stored: round-off is none)."""
         input_work = self.input_work()
         numerical = self.works[NUMERICAL_WORK]
-        if input_work > 0.0 and abs(numerical) > 0.01 * input_work:
+        stored = sum(abs(e) for e in self.energies.values())
+        if input_work > 0.0 and abs(numerical) > 0.01 * max(input_work, 1e-6 * stored):
             what = "dissipated" if numerical < 0.0 else "added"
             return [f"the time scheme {what} {abs(numerical):.3g} J, "
                     f"{100 * abs(numerical) / input_work:.3g} % "

@@ -87,8 +87,12 @@ class Elastica(Term):
               if jacobian else None)
         return fe, Ke
 
+    def strain_energy(self, q, t):
+        """Strain energy [J] at belt DOFs q against the reference curvature in force at t."""
+        return self.kernel.energy(q, self._K0_at(t))
+
     def energies(self, model, q_full, v_full, t):
-        return {"strain": self.kernel.energy(q_full[:model.n_belt], self._K0_at(t))}
+        return {"strain": self.strain_energy(q_full[:model.n_belt], t)}
 
     def describe(self):
         release = (f", K0 released over {self.K0_release[0]:g}-{self.K0_release[1]:g} s"
