@@ -1,4 +1,5 @@
 """Turn a checked scene into the objects of the Python API: path, mesh, section and model."""
+import inspect
 from pathlib import Path
 
 import numpy as np
@@ -6,6 +7,7 @@ import numpy as np
 from . import path as paths
 from .beltpath import belt_around, graded_nodes, read_mesh
 from .contact import RollContact
+from .friction_laws import LawDefinitionError, UserLaw
 from .functions import PiecewiseLinear
 from .mesh import BeltMesh
 from .model import BeltModel, Support
@@ -196,7 +198,8 @@ def build_model(scene, terms=(), **options):
             c = data["contact"]
             if not (section.width > 0 and section.thickness > 0):
                 raise SceneError("[contact] needs belt.width and belt.thickness")
-            extra.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"], c["friction"],
+            law = _user_law(c, directory) if "law" in c else c["friction"]
+            extra.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"], law,
                                      points_per_element=c["points_per_element"]))
             if mesh.closed and not supports:
                 extra.append(GaugeSpring(_gauge_node(mesh, regions), 1e-2 * section.EA / mesh.length))
@@ -216,6 +219,33 @@ def build_model(scene, terms=(), **options):
             raise SceneError(f"analysis.kind = \"{analysis['kind']}\": the term {term.name} "
                              f"supports only {', '.join(sorted(term.analyses))}")
     return model
+
+
+def _user_law(contact, directory):
+    """The ``UserLaw`` of [contact] law (and law_tangent, law_parameters)."""
+    from .terms.form_term import _module
+    functions, modules = {}, {}
+    for key in ("law", "law_tangent"):
+        if key not in contact:
+            continue
+        spec = contact[key]
+        source, _, attribute = spec.rpartition(":")
+        if not source or not attribute:
+            raise SceneError(f'contact.{key} = "{spec}": give "file.py:function" or '
+                             '"package.module:function"')
+        module = _module("contact", key, spec, source, directory, modules)
+        function = getattr(module, attribute, None)
+        if not callable(function):
+            defined = sorted(k for k, v in vars(module).items()
+                             if inspect.isfunction(v) and not k.startswith("_"))
+            raise SceneError(f'contact.{key} = "{spec}": {source} has no function {attribute!r} '
+                             f"(its functions: {', '.join(defined) or 'none'})")
+        functions[key] = function
+    try:
+        return UserLaw(functions["law"], functions.get("law_tangent"), name=contact["law"],
+                       **contact.get("law_parameters", {}))
+    except LawDefinitionError as err:
+        raise SceneError(str(err)) from None
 
 
 def _transport_speed(data, pulleys):

@@ -17,7 +17,8 @@ F = F_N + F_T acts on the belt at p_c (generalised force F . dp_c/dq); -F acts o
 at the same point, so the belt's torque on the pulley is -(p_c - m) x F.  The pulley centre
 velocity m_t enters v_roll because the paper's driving pulley is shifted.
 
-``friction = "vector"`` (the default) is eq 49 as written: the whole relative velocity, whose
+The friction law is one of ``friction_laws.LAWS`` by name or a law object (a user's own,
+``friction_laws.UserLaw``).  ``friction = "vector"`` (the default) is eq 49 as written: the whole relative velocity, whose
 normal part (the rate of penetration) the friction law then damps too, up to the Coulomb
 bound.  ``friction = "tangential"`` takes only the tangential slip rate
 s = (v_roll - v_c) . t_roll, F_T = sat(c_cT A_c s, mu |F_N|) t_roll: then nothing damps the
@@ -46,15 +47,10 @@ from contextlib import contextmanager
 import numpy as np
 
 from . import contact_kernels as kernel
+from . import friction_laws
 from .contact_law import dot, perp, surface_point
 from .element import hermite_shape
 from .terms.base import Term
-
-
-def _is_vector_law(friction):
-    if friction not in ("vector", "tangential"):
-        raise ValueError(f"friction must be 'vector' or 'tangential', got {friction!r}")
-    return friction == "vector"
 
 
 class RollContact(Term):
@@ -71,7 +67,7 @@ class RollContact(Term):
         if not (c_c > 0 and c_cT >= 0 and mu >= 0 and 0 <= hysteresis < 1):
             raise ValueError("contact needs c_c > 0, c_cT >= 0, mu >= 0, 0 <= hysteresis < 1")
         super().__init__()
-        self.vector_law = _is_vector_law(friction)
+        self.law = friction_laws.friction_law(friction)
         if int(points_per_element) != points_per_element or points_per_element < 1:
             raise ValueError(f"points_per_element must be a whole number >= 1, got "
                              f"{points_per_element!r}")
@@ -83,13 +79,13 @@ class RollContact(Term):
 
     @contextmanager
     def friction_law(self, friction):
-        """Evaluate with the reading ``friction`` of eq 49 ("vector" or "tangential") inside
-        the block: a solver can start the vector law from the tangential law's solution."""
-        saved, self.vector_law = self.vector_law, _is_vector_law(friction)
+        """Evaluate with the law ``friction`` (a name or a law) inside the block: a solver can
+        start the vector law from the tangential law's solution."""
+        saved, self.law = self.law, friction_laws.friction_law(friction)
         try:
             yield self
         finally:
-            self.vector_law = saved
+            self.law = saved
 
     # --- term protocol ---------------------------------------------------------------------
     def blocks(self, model):
@@ -184,13 +180,37 @@ class RollContact(Term):
         dataC, cC = acc.target("C") if jacobian else (self._dummy, 0.0)
         rolls = kernel.Rolls(state.center, state.center_velocity, state.omega, state.radius,
                              state.dof, self._slot)
-        law = (self.c_c, self.c_cT, self.mu, self.vector_law)          # a ``kernel.Law``
+        law = (self.c_c, self.c_cT, self.mu, self.law.kernel)          # a ``kernel.Law``
         target = kernel.Target(assemble, jacobian, acc.residual if assemble else self._dummy,
                                self._element_positions, self._coupled_positions,
                                dataK, cK, dataC, cC)
+        given = (self._user_friction(point, pulley, frozen, rolls, v0, q_full, v_full, jacobian,
+                                     t)
+                 if self.law.kernel == kernel.GIVEN_LAW else None)
         kernel.roll_contact(point, pulley, frozen, direction, self._points, rolls, law, v0,
-                            q_full, v_full, target, out)
+                            q_full, v_full, target, out, given)
         return point, pulley, out, state
+
+    def law_inputs(self, point, pulley, frozen, rolls, v0, q_full, v_full):
+        """The pairs that are in contact (by their gap, or frozen on) of those given, and the
+        inputs of a user's law there (a dict of ``friction_laws.INPUTS``)."""
+        inputs = kernel.law_inputs(point, pulley, self._points, rolls, self.c_c, v0, q_full,
+                                   v_full)
+        on = (frozen > 0) | ((frozen < 0) & (inputs[:, 0] < 0.0))
+        area = self.area[point[on]]
+        normal = inputs[on, 5]
+        return on, dict(relative=inputs[on, 1:3], tangent=inputs[on, 3:5], normal_force=normal,
+                        area=area, pressure=normal / area, mu=self.mu, c_cT=self.c_cT)
+
+    def _user_friction(self, point, pulley, frozen, rolls, v0, q_full, v_full, derivatives, t):
+        """The user's law at the pairs in contact, as ``contact_kernels.GIVEN`` rows."""
+        on, inputs = self.law_inputs(point, pulley, frozen, rolls, v0, q_full, v_full)
+        given = np.zeros((point.size, len(kernel.GIVEN)))
+        if np.any(on):
+            # frozen pairs carry STICK + the law's branch (``branches``)
+            branch = frozen[on] - self.STICK if np.all(frozen[on] > 0) else None
+            given[on] = self.law.forces(inputs, branch, derivatives, t)[2]
+        return given
 
     # --- assembly --------------------------------------------------------------------------
     def add(self, model, s, acc):
@@ -212,10 +232,14 @@ class RollContact(Term):
         point, pulley, out, _ = self._evaluate(s.q, s.v, s.t, s.v0, s.conditions)
         if point.size == 0:
             return branches
+        index = point * self.n_pulleys + pulley
+        if self.law.kernel == kernel.GIVEN_LAW:
+            # a user's law names its own pieces; no band: its switch is not known here
+            branches[index] = self.STICK if stick else out[:, kernel.BRANCH]
+            return branches
         branch = out[:, kernel.BRANCH].astype(np.int8)
         slip = (branch >= self.SLIP_FORWARD) & (not stick)
-        forward = (out[:, kernel.SLIP_RATE] >= 0.0) | self.vector_law
-        index = point * self.n_pulleys + pulley
+        forward = (out[:, kernel.SLIP_RATE] >= 0.0) | self.law.held_direction
         if previous is not None:
             old = previous[index].astype(np.int8)
             area = self.area[point]
@@ -224,7 +248,7 @@ class RollContact(Term):
             was_slip = old >= self.SLIP_FORWARD
             was_forward = old == self.SLIP_FORWARD
             keep = (old != self.OFF) & (np.abs(ratio - 1.0) <= self.hysteresis)
-            if self.vector_law:                 # reversed: the slip turned by more than 90 deg
+            if self.law.held_direction:         # reversed: the slip turned by more than 90 deg
                 held = np.stack((previous[self.n_pairs + index],
                                  previous[2 * self.n_pairs + index]), axis=1)
                 slip_now = out[:, [kernel.SLIP_X, kernel.SLIP_Y]]
@@ -238,7 +262,7 @@ class RollContact(Term):
             forward = np.where(keep & was_slip, was_forward, forward)
         branches[index] = np.where(slip, np.where(forward, self.SLIP_FORWARD,
                                                   self.SLIP_BACKWARD), self.STICK)
-        if self.vector_law:
+        if self.law.held_direction:
             branches[self.n_pairs + index] = np.where(slip, out[:, kernel.SLIP_X], 0.0)
             branches[2 * self.n_pairs + index] = np.where(slip, out[:, kernel.SLIP_Y], 0.0)
         return branches
@@ -330,6 +354,5 @@ class RollContact(Term):
 
     def describe(self):
         points = self.n_pairs // max(self.n_pulleys, 1)
-        return (f"roll contact (eqs 40-49): {'vector' if self.vector_law else 'tangential'} "
-                f"friction law, mu = {self.mu:g}, c_c = {self.c_c:.3g} N/m^3, "
+        return (f"roll contact (eqs 40-49): {self.law.describe()}, mu = {self.mu:g}, c_c = {self.c_c:.3g} N/m^3, "
                 f"c_cT = {self.c_cT:.3g} N s/m^3, {points} contact points x {self.n_pulleys} pulleys")

@@ -7,8 +7,10 @@
   ``surface_point_derivatives``: dp_c/dq and dv_c/dq (dv_c/dq_t is dp_c/dq);
 - the friction law, one function per reading of eq 49: ``vector_law`` (friction from the whole
   relative velocity v_roll - v_c, as eq 49 is written) and ``tangential_law`` (from its part
-  along t_roll).  Each returns the contact force F = F_N + F_T (eqs 42-44, 49) on the branch
-  it is given and, if asked, fills its derivatives with respect to d, v_c and omega;
+  along t_roll), and ``given_law``, a friction force and its derivatives computed outside
+  (a user's law, ``friction_laws.UserLaw``, from the inputs ``law_inputs`` computes).  Each
+  returns the contact force F = F_N + F_T (eqs 42-44, 49) on the branch it is given and, if
+  asked, fills its derivatives with respect to d, v_c and omega;
 - the scatter: ``add_force`` puts -dp_c/dq^T F into the belt's residual and d x F into a
   free pulley's, ``add_tangent`` the chain rule of the derivatives into the K and C data.
 
@@ -46,8 +48,19 @@ Points = namedtuple("Points", "shapes dofs element area half_thickness")
 Rolls = namedtuple("Rolls", "center center_velocity omega radius dof slot")
 """Pulleys at this evaluation: m, m_t, omega, R, full DOF of the angle (-1: driven), and
 the index of a free pulley's coupled block (-1: driven)."""
-Law = namedtuple("Law", "c_c c_cT mu vector")
-"""Contact stiffness, creep factor, friction coefficient; ``vector``: eq 49 as written."""
+# the friction law a pair runs (``Law.kind``)
+VECTOR_LAW, TANGENTIAL_LAW, GIVEN_LAW = 0, 1, 2
+Law = namedtuple("Law", "c_c c_cT mu kind")
+"""Contact stiffness, creep factor, friction coefficient; which friction law (``*_LAW``)."""
+
+# per pair, what a friction law computed outside gives ``given_law``: F_T on the belt (x, y),
+# dF_T/d(v_roll - v_c) (row-major 2 x 2), dF_T/d|F_N| (x, y; the pressure |F_N| / A_c varied
+# with it), dF_T/dt_roll along t_roll^perp (x, y; the only way a unit t_roll turns), branch
+GIVEN = ("force_x", "force_y", "relative_xx", "relative_xy", "relative_yx", "relative_yy",
+         "normal_x", "normal_y", "tangent_x", "tangent_y", "branch")
+# per pair, the inputs of a friction law computed outside (``law_inputs``): gap, v_roll - v_c
+# (x, y), t_roll (x, y), |F_N| = -c_c A_c g
+INPUTS = ("gap", "relative_x", "relative_y", "tangent_x", "tangent_y", "normal_force")
 Target = namedtuple("Target", "assemble jacobian residual element_positions coupled_positions "
                               "dataK cK dataC cC")
 """Where forces go: residual (full), and with ``jacobian`` cK K into dataK, cC C into dataC
@@ -290,6 +303,41 @@ def tangential_law(point, m_t, omega, R, area, law, frozen, held, derivatives, d
 
 
 @njit(cache=True, inline="always")
+def given_law(point, m_t, omega, R, area, law, given, derivatives, dF):
+    """F = F_N + F_T with F_T and its derivatives by the law's inputs given (a row as GIVEN):
+    the chain rule through v_roll - v_c = m_t + R omega t_roll - v_c, |F_N| = -c_c A_c g and
+    t_roll, each a function of d = p_c - m (and v_c, omega).  Returns the ContactForce; with
+    ``derivatives`` fills dF (see Derivatives)."""
+    k_n = law.c_c * area
+    fN, n_roll = normal_force(point, k_n)
+    t_roll, _, rate, dv = _slip_velocities(point, n_roll, m_t, R * omega)
+    nr0, nr1 = n_roll
+    tr0, tr1 = t_roll
+    dv0, dv1 = dv
+    FT0, FT1 = given[0], given[1]
+    speed = np.sqrt(dv0 * dv0 + dv1 * dv1)
+    force = ContactForce((fN * nr0 + FT0, fN * nr1 + FT1), FT0 * tr0 + FT1 * tr1, rate, speed,
+                         FT0 * dv0 + FT1 * dv1, int(given[10]), _unit(dv0, dv1, speed))
+    if not derivatives:
+        return force
+    Fd, Fv, Fw = dF.d, dF.v_c, dF.omega
+    _normal_force_derivative(point, k_n, n_roll, Fd)
+    E00, E01, E10, E11 = given[2], given[3], given[4], given[5]
+    N0, N1 = given[6], given[7]
+    T0, T1 = given[8] / point.rho, given[9] / point.rho
+    (dt00, dt01), (dt10, dt11) = _roll_tangent_derivative(n_roll, point.rho)
+    Rw = R * omega
+    # d|F_N|/dd = -k_n n_roll^T; dt_roll = t_roll^perp (t_roll . dd) / rho
+    Fd[0, 0] += Rw * (E00 * dt00 + E01 * dt10) - k_n * N0 * nr0 + T0 * tr0
+    Fd[0, 1] += Rw * (E00 * dt01 + E01 * dt11) - k_n * N0 * nr1 + T0 * tr1
+    Fd[1, 0] += Rw * (E10 * dt00 + E11 * dt10) - k_n * N1 * nr0 + T1 * tr0
+    Fd[1, 1] += Rw * (E10 * dt01 + E11 * dt11) - k_n * N1 * nr1 + T1 * tr1
+    Fv[0, 0], Fv[0, 1], Fv[1, 0], Fv[1, 1] = -E00, -E01, -E10, -E11
+    Fw[0], Fw[1] = R * (E00 * tr0 + E01 * tr1), R * (E10 * tr0 + E11 * tr1)
+    return force
+
+
+@njit(cache=True, inline="always")
 def add_force(points, pt, y, Dn, F, moment, pulley_dof, residual):
     """The generalised force of F at p_c on the belt, -dp_c/dq^T F (sign: R = ... - f_ext),
     and the moment d x F on a free pulley's angle (-F acts on the pulley at p_c)."""
@@ -360,6 +408,7 @@ def add_tangent(points, pt, point, F, dF, slot, target, w):
 
 
 Work = namedtuple("Work", "B V DF DFt G")
+_NOTHING_GIVEN = np.zeros((1, len(GIVEN)))
 
 
 @njit(cache=True)
@@ -372,21 +421,23 @@ def largest_reach(q, q_old, reach):
     return largest
 
 
-def roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, target, out):
+def roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, target, out,
+                 given=None):
     """Roll contact of eqs 40-49 for the pairs (point[i], pulley[i]); out[i] as COLUMNS.
 
     frozen[i]: the branch to evaluate on (OFF, STICK, SLIP_FORWARD, SLIP_BACKWARD), each
     extended smoothly past its switch, or -1 for the law itself; held[i]: a frozen slip's
-    direction (vector law).  ``points``, ``rolls``, ``law``, ``target``: the named tuples
-    above; q, v: full DOF vectors.  With ``target.assemble`` the forces go into the residual
-    and, with ``target.jacobian``, the tangent into the data vectors."""
+    direction (vector law); given[i]: the friction of the pair as GIVEN (GIVEN_LAW).
+    ``points``, ``rolls``, ``law``, ``target``: the named tuples above; q, v: full DOF
+    vectors.  With ``target.assemble`` the forces go into the residual and, with
+    ``target.jacobian``, the tangent into the data vectors."""
     # as plain tuples: numba types a named tuple argument in Python, ~1 us each call
     _roll_contact(point, pulley, frozen, held, tuple(points), tuple(rolls), tuple(law), v0, q, v,
-                  tuple(target), out)
+                  tuple(target), out, _NOTHING_GIVEN if given is None else given)
 
 
 @njit(cache=True)
-def _roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, target, out):
+def _roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, target, out, given):
     points, rolls, law, target = Points(*points), Rolls(*rolls), Law(*law), Target(*target)
     Dn = np.zeros((2, 2))
     dF = Derivatives(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2))
@@ -404,9 +455,11 @@ def _roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, tar
         m_t = (rolls.center_velocity[pl, 0], rolls.center_velocity[pl, 1])
         omega, R, area = rolls.omega[pl], rolls.radius[pl], points.area[pt]
         slip_held = (held[i, 0], held[i, 1])
-        if law.vector:
+        if law.kind == VECTOR_LAW:
             force = vector_law(kin, m_t, omega, R, area, law, frozen[i], slip_held,
                                target.jacobian, dF)
+        elif law.kind == GIVEN_LAW:
+            force = given_law(kin, m_t, omega, R, area, law, given[i], target.jacobian, dF)
         else:
             force = tangential_law(kin, m_t, omega, R, area, law, frozen[i], slip_held,
                                    target.jacobian, dF)
@@ -425,3 +478,28 @@ def _roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, tar
         if target.jacobian:
             surface_point_derivatives(points, pt, kin, Dn, v0, w.B, w.V, w.G)
             add_tangent(points, pt, kin, force.F, dF, rolls.slot[pl], target, w)
+
+
+def law_inputs(point, pulley, points, rolls, c_c, v0, q, v):
+    """The inputs of a friction law computed outside at the pairs (point[i], pulley[i]): an
+    array (pairs, len(INPUTS)), as INPUTS."""
+    out = np.empty((point.size, len(INPUTS)))
+    _law_inputs(point, pulley, tuple(points), tuple(rolls), c_c, v0, q, v, out)
+    return out
+
+
+@njit(cache=True)
+def _law_inputs(point, pulley, points, rolls, c_c, v0, q, v, out):
+    points, rolls = Points(*points), Rolls(*rolls)
+    Dn = np.zeros((2, 2))
+    for i in range(point.size):
+        pt, pl = point[i], pulley[i]
+        center = (rolls.center[pl, 0], rolls.center[pl, 1])
+        kin = surface_point(points, pt, q, v, center, rolls.radius[pl], v0, Dn)
+        m_t = (rolls.center_velocity[pl, 0], rolls.center_velocity[pl, 1])
+        fN, n_roll = normal_force(kin, c_c * points.area[pt])
+        t_roll, _, _, dv = _slip_velocities(kin, n_roll, m_t, rolls.radius[pl] * rolls.omega[pl])
+        out[i, 0] = kin.gap
+        out[i, 1], out[i, 2] = dv
+        out[i, 3], out[i, 4] = t_roll
+        out[i, 5] = fN

@@ -78,7 +78,7 @@ def coarse_contact(model, q_full, v_full, t):
 
 def unresolved_contact_vibration(model, dt):
     contact = model.term_of(RollContact)
-    if contact is None or contact.vector_law:
+    if contact is None or contact.law.damps_normal is not False:
         return []
     omega = np.sqrt(contact.c_c * model.section.width / model.section.rhoA)
     if omega * dt <= 1.0:

@@ -239,6 +239,19 @@ CONTACT = Table("contact", "penalty roll contact with regularised Coulomb fricti
     "points_per_element": Key("integer", "contact points per element, at the midpoints of "
                               "equal parts, each with the area A_c = W L / points (2: the "
                               "paper's, at +-L/4)", default=2, minimum=1),
+    "law": Key("string", "a user's friction law instead of friction, \"file.py:function\" "
+               "(looked for relative to the scene file, then the working directory) or "
+               "\"package.module:function\": called with keyword arguments over the contact "
+               "points in contact, relative (n, 2) v_roll - v_c [m/s], tangent (n, 2) the "
+               "roll's unit tangent, normal_force (n,) |F_N| [N], area (n,) [m^2], pressure "
+               "(n,) [Pa], mu, c_cT and law_parameters, it returns the friction force on the "
+               "belt (n, 2) [N]; a law with stick/slip takes branch and returns (force, branch) "
+               "(see skfem_belt.friction_laws)"),
+    "law_parameters": Key("number_table", "numbers the law (and law_tangent) is called with "
+                          "as keyword arguments, e.g. { v_s = 0.01 }"),
+    "law_tangent": Key("string", "the law's derivatives, same arguments, returning "
+                       "(d_relative (n, 2, 2), d_normal_force (n, 2)[, d_tangent (n, 2, 2)]) "
+                       "(default: by complex step, exact)"),
 })
 
 PROBE = Table("probe", "a named point whose values go into history.csv as <name>.<quantity>", {

@@ -102,7 +102,7 @@ def moving_state(kind, seed=0, law=None):
 
 
 def is_vector(contact):
-    return contact.vector_law
+    return contact.law.name == "vector"
 
 
 def point_gaps(model, q_full, t):
@@ -348,7 +348,7 @@ def test_friction_law_switches_the_reading_of_eq_49_inside_a_block_only():
     with pytest.raises(RuntimeError):
         with contact.friction_law("tangential"):
             raise RuntimeError("inside")
-    assert contact.vector_law
+    assert contact.law.name == "vector"
     with pytest.raises(ValueError, match="friction must be"):
         with contact.friction_law("coulomb"):
             pass

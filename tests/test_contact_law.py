@@ -99,7 +99,7 @@ def reference(model, q, v, t, branch=None, held=None):
                              state.center[pulley], H / 2, V0)
     return contact_law(p_c, v_c, state.center[pulley], state.center_velocity[pulley],
                        state.radius[pulley], state.omega[pulley], area[point], C_C, C_CT, MU,
-                       "vector" if contact.vector_law else "tangential", branch, held)
+                       contact.law.name, branch, held)
 
 
 def compiled(model, q, v, t, active=None):

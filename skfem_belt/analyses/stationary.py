@@ -169,9 +169,9 @@ def _steady_drive(scene, model, v0, settings, info, progress):
     passes = f"[analysis] active_set_passes (this run: {settings.max_passes})"
     if settings.max_passes >= DEFAULT_PASSES:
         hint = ""                        # more passes than the default settle no further here
-    elif contact is not None and contact.vector_law:
-        hint = (" (from the tangential friction law's steady state as a start; more "
-                f"{passes} may bring that start closer)")
+    elif contact is not None and contact.law.start_from is not None:
+        hint = (f" (from the {contact.law.start_from} friction law's steady state as a start; "
+                f"more {passes} may bring that start closer)")
     else:
         hint = f"; more {passes} may settle them" if "unsettled" in str(failure) else ""
     return static.final, info, f"stationary belt drive: {failure}{hint}"
@@ -186,8 +186,9 @@ def _solved(state, v0, info):
 
 def _drive_state(model, z_static, v0, gauge, contact, settings):
     """(v0, z, Newton iterations) of the steady drive from the static state ``z_static``:
-    straight to full load, or else (the vector law, a loaded drive) in ``LOAD_STEPS``."""
-    if contact is None or not contact.vector_law:
+    straight to full load, or else (a law with a start, the vector law's: a loaded drive)
+    in ``LOAD_STEPS``."""
+    if contact is None or contact.law.start_from is None:
         return zero_drift_speed(model, z_static, v0, gauge, settings)
     try:
         return _vector_law_state(model, z_static, v0, gauge, contact, settings, 1.0)
@@ -217,7 +218,7 @@ def _vector_law_state(model, z_static, v0, gauge, contact, settings, torque, pre
     state wanders off; the tangential law's steady state (settled or not) is close, and
     semi-smooth Newton on the vector law converges from there, or else from ``previous``
     (z, v0), the vector law's state at a smaller load."""
-    with contact.friction_law("tangential"):
+    with contact.friction_law(contact.law.start_from):
         v_start, z_start, count = zero_drift_speed(model, z_static, v0, gauge, settings,
                                                    torque=torque, settled=False)
     try:

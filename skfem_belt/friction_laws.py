@@ -1,0 +1,359 @@
+"""Friction laws of the roll contact, by name: the two readings of eq 49 and a user's own.
+
+A friction law gives the friction force F_T on the belt at each contact point in contact from
+the relative velocity w = v_roll - v_c (eqs 47-48), the roll's unit tangent t_roll and the
+normal force |F_N| (eqs 43-44).  ``RollContact`` takes a law by name ("vector", "tangential")
+or as an object; what it asks of a law is here, so that a new law is one entry, not another
+comparison of strings:
+
+- ``kernel``: the friction function the compiled contact loop runs (``contact_kernels``);
+  a user's law is evaluated in numpy and its force and derivatives handed to the loop;
+- ``damps_normal``: whether the law damps the contact's normal vibration (the vector law's
+  friction acts on the rate of penetration too; None: not known);
+- ``start_from``: a law whose steady state is a good start for this one's;
+- ``held_direction``: whether a slipping point keeps its slip direction within a solver pass.
+
+A user's law (``UserLaw``, ``[contact] law = "file.py:function"`` in a scene) is a numpy
+function called with keyword arguments over the n contact points in contact:
+
+    relative (n, 2) [m/s] v_roll - v_c;  tangent (n, 2) t_roll;  normal_force (n,) |F_N| [N];
+    area (n,) A_c [m^2];  pressure (n,) |F_N| / A_c [Pa];  mu;  c_cT [kg/(m^2 s)];  and the
+    law's parameters ([contact] law_parameters)
+
+and returns F_T (n, 2) [N], the force on the belt.  It must be pointwise (point k's force from
+point k's inputs only).  Its derivatives by relative, normal_force (with pressure) and tangent
+are computed by complex step, exactly (to round-off) and in one call of the law on 4 n points;
+|x|, sign, hypot and np.linalg.norm are continued analytically there, so that a law may use
+them, but the law must not leave complex arithmetic (float(), math.*, np.real): ``check`` says
+so if it does.  ``law_tangent`` (same arguments) gives them instead: (d_relative (n, 2, 2),
+d_normal_force (n, 2)[, d_tangent (n, 2, 2)]), d_relative[k, i, j] = dF_T,i / d relative_j.
+
+Switches (stick/slip): a law with kinks declares them.  If the function takes an argument
+``branch``, it returns (F_T, branch): branch (n,) integers >= 0 naming the smooth piece each
+point is on by the law, 0 being sticking (``slipping_points`` counts the others); called with
+``branch`` an integer array it evaluates every point on that piece, extended smoothly past
+its switch (as a piecewise-smooth law's frozen branches, see ``solvers.newton``).  The solver
+then freezes the pieces within a pass, checks them after it converged and solves again if
+they changed, and finishes with semi-smooth Newton where they do not settle.  A law without
+``branch`` is taken as smooth: its kinks are crossed by semi-smooth Newton alone, with the
+derivative of the piece a point is on.
+"""
+import inspect
+import numbers
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import contact_kernels as kernel
+
+
+@dataclass(frozen=True)
+class FrictionLaw:
+    """A built-in reading of eq 49 (see the module's docstring for the attributes)."""
+
+    name: str
+    kernel: int
+    damps_normal: bool
+    start_from: str = None
+    held_direction: bool = False
+
+    def describe(self):
+        return f"{self.name} friction law"
+
+
+LAWS = {
+    "vector": FrictionLaw("vector", kernel.VECTOR_LAW, damps_normal=True,
+                          start_from="tangential", held_direction=True),
+    "tangential": FrictionLaw("tangential", kernel.TANGENTIAL_LAW, damps_normal=False),
+}
+
+
+def friction_law(law):
+    """The law of a name in ``LAWS`` or a law object itself."""
+    if isinstance(law, str):
+        if law not in LAWS:
+            raise ValueError(f"friction must be one of {', '.join(map(repr, LAWS))} or a law, "
+                             f"got {law!r}")
+        return LAWS[law]
+    return law
+
+
+# what a user's law is called with besides its parameters
+INPUTS = ("relative", "tangent", "normal_force", "area", "pressure", "mu", "c_cT")
+_STEP = 1e-20       # complex step: no cancellation, so any step far below the inputs' scale
+
+
+class LawError(RuntimeError):
+    """A user's friction law failed while a model was evaluated (its exception, or a result
+    that is not finite); ``message(kind)`` is the one line to report."""
+
+    def __init__(self, where, problem, t=None):
+        super().__init__(f"{where}: {problem}")
+        self.where, self.problem, self.t = where, problem, t
+
+    def message(self, kind):
+        t = 0.0 if self.t is None else self.t
+        return f"{self.where}: {self.problem} at t = {t:.6g} s in the {kind} analysis"
+
+
+class LawDefinitionError(ValueError):
+    """A user's law that cannot be called as declared (its parameters)."""
+
+
+class _ComplexStep(np.ndarray):
+    """Complex arrays on which |x|, sign, hypot and np.linalg.norm are the analytic
+    continuations of their real versions (|x| = x sign(Re x), ...), so that the imaginary
+    part of a law evaluated on them is the derivative times the step."""
+
+    def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
+        plain = tuple(np.asarray(x) if isinstance(x, _ComplexStep) else x for x in inputs)
+        if "out" in kwargs:
+            kwargs["out"] = tuple(np.asarray(x) if isinstance(x, _ComplexStep) else x
+                                  for x in kwargs["out"])
+        if method == "__call__" and ufunc in _CONTINUED and not kwargs:
+            result = _CONTINUED[ufunc](*plain)
+        else:
+            result = getattr(ufunc, method)(*plain, **kwargs)
+        return _wrap(result)
+
+    def __array_function__(self, func, types, args, kwargs):
+        if func is np.linalg.norm:
+            return _norm(*args, **kwargs)
+        return super().__array_function__(func, types, args, kwargs)
+
+
+def _wrap(result):
+    if isinstance(result, tuple):
+        return tuple(_wrap(r) for r in result)
+    if isinstance(result, np.ndarray) and np.iscomplexobj(result):
+        return result.view(_ComplexStep)
+    return result
+
+
+def _norm(x, ord=None, axis=None, keepdims=False):
+    if ord not in (None, 2, "fro"):
+        raise TypeError("a friction law differentiated by complex step can take only the "
+                        "2-norm (give law_tangent for other norms)")
+    x = np.asarray(x)
+    return _wrap(np.sqrt(np.sum(x * x, axis=axis, keepdims=keepdims)))
+
+
+_CONTINUED = {
+    np.absolute: lambda x: np.where(np.real(x) < 0.0, -x, x),
+    np.sign: lambda x: np.sign(np.real(x)),
+    np.hypot: lambda x, y: np.sqrt(x * x + y * y),
+}
+
+
+def _signature_problem(function, parameters, branched):
+    """Why ``function`` cannot be called with the inputs and ``parameters``, or None."""
+    try:
+        signature = inspect.signature(function)
+    except (TypeError, ValueError):
+        return None
+    names = [n for n, p in signature.parameters.items()
+             if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    open_ended = any(p.kind == p.VAR_KEYWORD for p in signature.parameters.values())
+    given = ", ".join(parameters) or "none"
+    for key in parameters:
+        if key not in names and not open_ended:
+            own = [n for n in names if n not in INPUTS and n != "branch"]
+            return (f"parameter {key!r} is not an argument of {function.__name__} (its "
+                    f"parameters: {', '.join(own) or 'none'}; law_parameters given: {given})")
+    supplied = set(INPUTS) | set(parameters) | ({"branch"} if branched else set())
+    for name, p in signature.parameters.items():
+        if p.default is p.empty and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) \
+                and name not in supplied:
+            what = "parameter" if name not in INPUTS else "input"
+            return (f"{function.__name__} needs the {what} {name!r}, which it is not given "
+                    f"(law_parameters given: {given}; inputs: {', '.join(INPUTS)})")
+    return None
+
+
+class UserLaw:
+    """A user's friction law (see the module's docstring for its contract).
+
+    Parameters
+    ----------
+    function : the law, ``function(relative=, tangent=, normal_force=, area=, pressure=, mu=,
+        c_cT=, **parameters[, branch=])`` -> F_T (n, 2) [N] (or (F_T, branch))
+    tangent : its derivatives, same arguments -> (d_relative, d_normal_force[, d_tangent]);
+        None: by complex step
+    name : what messages call it
+    parameters : numbers passed to both as keyword arguments
+    """
+
+    kernel = kernel.GIVEN_LAW
+    damps_normal = None
+    start_from = None
+    held_direction = False
+
+    def __init__(self, function, tangent=None, *, name=None, **parameters):
+        if not callable(function) or (tangent is not None and not callable(tangent)):
+            raise LawDefinitionError("a friction law and its tangent must be functions")
+        self.function, self.tangent = function, tangent
+        self.name = name or getattr(function, "__name__", "law")
+        self.where = f'friction law "{self.name}"'
+        for key, value in parameters.items():
+            if key in INPUTS or key == "branch":
+                raise LawDefinitionError(f"{self.where}: parameter {key!r} would hide the "
+                                         "input of that name")
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or \
+                    not np.isfinite(value):
+                raise LawDefinitionError(f"{self.where}: parameter {key} = {value!r} must be a "
+                                         "finite number")
+        self.parameters = {k: float(v) for k, v in parameters.items()}
+        try:
+            self.branched = "branch" in inspect.signature(function).parameters
+        except (TypeError, ValueError):
+            self.branched = False
+        for f in (function, tangent):
+            problem = f is not None and _signature_problem(f, self.parameters,
+                                                           self.branched and f is function)
+            if problem:
+                raise LawDefinitionError(f"{self.where}: {problem}")
+
+    # ---- evaluation -----------------------------------------------------------------------
+
+    def forces(self, inputs, branch=None, derivatives=False, t=None):
+        """(F_T (n, 2), branch (n,) or None, given (n, len(contact_kernels.GIVEN))) at the
+        points of ``inputs`` (a dict of INPUTS); ``branch``: the pieces to evaluate on (None:
+        the law's own).  ``given`` holds F_T, the branch and, with ``derivatives``, the
+        derivatives of F_T.  Raises ``LawError`` (at time t) if the law fails."""
+        n = len(inputs["normal_force"])
+        given = np.zeros((n, len(kernel.GIVEN)))
+        if derivatives and self.tangent is None:
+            force, found, d_relative, d_normal, d_tangent = self._complex_step(inputs, branch, t)
+        else:
+            force, found = self._call(inputs, branch, t, n)
+            if derivatives:
+                d_relative, d_normal, d_tangent = self._given_tangent(inputs, branch, t, n)
+        given[:, 0:2] = force
+        given[:, 10] = kernel.STICK + (found if found is not None else 0)
+        if derivatives:
+            given[:, 2:6] = d_relative.reshape(n, 4)
+            given[:, 6:8] = d_normal
+            # t_roll turns along t_roll^perp only (it stays a unit vector)
+            turn = np.stack((-inputs["tangent"][:, 1], inputs["tangent"][:, 0]), axis=1)
+            given[:, 8:10] = (np.einsum("kij,kj->ki", d_tangent, turn) if d_tangent.ndim == 3
+                              else d_tangent)
+            if not np.all(np.isfinite(given[:, 2:10])):
+                raise LawError(self.where, "its derivatives are not finite"
+                               + _first_bad(inputs, np.isfinite(given[:, 2:10]).all(axis=1)), t)
+        return force, found, given
+
+    def _arguments(self, inputs, branch):
+        arguments = {**inputs, **self.parameters}
+        if self.branched:
+            arguments["branch"] = branch
+        return arguments
+
+    def _run(self, function, arguments, t):
+        try:
+            with np.errstate(all="ignore"):           # a NaN or Inf is reported by the caller
+                return function(**arguments)
+        except LawError:
+            raise
+        except Exception as err:                    # the user's code: any error is reported
+            first = str(err).splitlines()[0] if str(err) else ""
+            raise LawError(self.where, f"{type(err).__name__}: {first}".rstrip(": "), t) \
+                from None
+
+    def _call(self, inputs, branch, t, n):
+        """F_T (n, 2) and the branch of the law's own evaluation (checked)."""
+        return self._checked(self._run(self.function, self._arguments(inputs, branch), t),
+                             inputs, t, n)
+
+    def _checked(self, value, inputs, t, n, complex_step=False):
+        found = None
+        if self.branched:
+            if not (isinstance(value, tuple) and len(value) == 2):
+                raise LawError(self.where, "takes a branch, so it must return (force, branch)",
+                               t)
+            value, found = value
+            found = np.asarray(found)
+            if found.shape != (n,) or not (np.issubdtype(found.dtype, np.integer)
+                                           or np.all(np.real(found) == np.round(np.real(found)))):
+                raise LawError(self.where, f"returns a branch of shape {found.shape} "
+                               f"({found.dtype}); it must be whole numbers, one per point, "
+                               f"({n},)", t)
+            found = np.real(found).astype(np.int64)
+            if np.any(found < 0):
+                raise LawError(self.where, "returns a negative branch (they are >= 0, 0 "
+                               "sticking)", t)
+        force = np.asarray(value)
+        if force.shape != (n, 2):
+            raise LawError(self.where, f"returns shape {force.shape}; it must return the "
+                           f"friction force on the belt, (points, 2) = ({n}, 2) [N]", t)
+        if not complex_step and np.iscomplexobj(force):
+            raise LawError(self.where, "returns complex numbers", t)
+        finite = np.isfinite(force).all(axis=1)
+        if not np.all(finite):
+            raise LawError(self.where, "returns NaN or Inf" + _first_bad(inputs, finite), t)
+        return force, found
+
+    def _complex_step(self, inputs, branch, t):
+        """F_T, branch and dF_T / d(relative_x, relative_y, |F_N|, tangent along its turn),
+        from one call on the points repeated 4 times, each copy stepped in one direction."""
+        n = len(inputs["normal_force"])
+        turn = np.stack((-inputs["tangent"][:, 1], inputs["tangent"][:, 0]), axis=1)
+        stepped = {key: _repeat(np.asarray(value, dtype=complex)) if np.ndim(value) else value
+                   for key, value in inputs.items()}
+        h = 1j * _STEP
+        stepped["relative"][0:n, 0] += h
+        stepped["relative"][n:2 * n, 1] += h
+        stepped["normal_force"][2 * n:3 * n] += h
+        stepped["pressure"][2 * n:3 * n] += h / inputs["area"]
+        stepped["tangent"][3 * n:] += h * turn
+        stepped = {key: value.view(_ComplexStep) if isinstance(value, np.ndarray) else value
+                   for key, value in stepped.items()}
+        tiled = None if branch is None else np.tile(branch, 4)
+        value = self._run(self.function, self._arguments(stepped, tiled), t)
+        every = {key: _repeat(v) if np.ndim(v) else v for key, v in inputs.items()}
+        force, found = self._checked(value, every, t, 4 * n, complex_step=True)
+        if not np.iscomplexobj(force) and np.any(force != 0.0):
+            raise LawError(self.where, "leaves complex arithmetic (float(), math.*, np.real "
+                           "...), so its derivatives cannot come by complex step: use numpy "
+                           "functions, or give law_tangent", t)
+        derivative = np.imag(force).reshape(4, n, 2) / _STEP
+        d_relative = np.stack((derivative[0], derivative[1]), axis=2)     # (n, i, j)
+        return (np.real(force[:n]), None if found is None else found[:n], d_relative,
+                derivative[2], derivative[3])
+
+    def _given_tangent(self, inputs, branch, t, n):
+        value = self._run(self.tangent, self._arguments(inputs, branch), t)
+        if not (isinstance(value, tuple) and len(value) in (2, 3)):
+            raise LawError(self.where, "law_tangent must return (d_relative, d_normal_force"
+                           "[, d_tangent])", t)
+        d_relative, d_normal = np.asarray(value[0], float), np.asarray(value[1], float)
+        d_tangent = np.asarray(value[2], float) if len(value) == 3 else np.zeros((n, 2, 2))
+        for got, shape, what in ((d_relative, (n, 2, 2), "d_relative"),
+                                 (d_normal, (n, 2), "d_normal_force"),
+                                 (d_tangent, (n, 2, 2), "d_tangent")):
+            if got.shape != shape:
+                raise LawError(self.where, f"law_tangent's {what} has shape {got.shape}, not "
+                               f"{shape}", t)
+        return d_relative, d_normal, d_tangent
+
+    def describe(self):
+        parts = ["branches declared" if self.branched else "smooth (no branches declared)",
+                 f"derivatives by {self.tangent.__name__}" if self.tangent is not None
+                 else "derivatives by complex step"]
+        if self.parameters:
+            parts.append(", ".join(f"{k} = {v:g}" for k, v in self.parameters.items()))
+        return f"user friction law {self.name} ({'; '.join(parts)})"
+
+
+def _repeat(value, times=4):
+    """``value`` (n, ...) repeated along its first axis."""
+    return np.tile(value, (times,) + (1,) * (np.ndim(value) - 1))
+
+
+def _first_bad(inputs, good):
+    """' at k of n points (the first: ...)' for the points where ``good`` is False."""
+    bad = np.flatnonzero(~good)
+    k = bad[0]
+    w = np.real(inputs["relative"][k])
+    return (f" at {bad.size} of {good.size} contact points (the first: relative = "
+            f"({w[0]:.4g}, {w[1]:.4g}) m/s, normal_force = "
+            f"{np.real(inputs['normal_force'][k]):.4g} N)")
