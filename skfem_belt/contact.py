@@ -178,38 +178,60 @@ class RollContact(Term):
         jacobian = assemble and acc.jacobian
         dataK, cK = acc.target("K") if jacobian else (self._dummy, 0.0)
         dataC, cC = acc.target("C") if jacobian else (self._dummy, 0.0)
-        rolls = kernel.Rolls(state.center, state.center_velocity, state.omega, state.radius,
-                             state.dof, self._slot)
+        rolls = self._rolls(state)
         law = (self.c_c, self.c_cT, self.mu, self.law.kernel)          # a ``kernel.Law``
         target = kernel.Target(assemble, jacobian, acc.residual if assemble else self._dummy,
                                self._element_positions, self._coupled_positions,
                                dataK, cK, dataC, cC)
-        given = (self._user_friction(point, pulley, frozen, rolls, v0, q_full, v_full, jacobian,
-                                     t)
+        given = (self._user_friction(point, pulley, frozen, direction, rolls, v0, q_full, v_full,
+                                     jacobian, t)
                  if self.law.kernel == kernel.GIVEN_LAW else None)
         kernel.roll_contact(point, pulley, frozen, direction, self._points, rolls, law, v0,
                             q_full, v_full, target, out, given)
         return point, pulley, out, state
 
+    def _rolls(self, state):
+        return kernel.Rolls(state.center, state.center_velocity, state.omega, state.radius,
+                            state.dof, self._slot)
+
+    def check_law(self, q_full, v_full, t, v0):
+        """A user's law evaluated at the pairs in contact at this state (or, if none is, at
+        every candidate pair), its derivatives compared with central differences there: the
+        largest relative difference of each kind (``UserLaw.verify``), or None for a built-in
+        law.  Raises ``friction_laws.LawError`` if the law fails."""
+        if self.law.kernel != kernel.GIVEN_LAW:
+            return None
+        state = self.pulleys.state(q_full, v_full, t)
+        point, pulley, frozen, _ = self._candidates(q_full, state)
+        rolls = self._rolls(state)
+        on, inputs = self.law_inputs(point, pulley, frozen, rolls, v0, q_full, v_full)
+        if not on.size:
+            on, inputs = self.law_inputs(point, pulley, np.ones_like(frozen), rolls, v0,
+                                         q_full, v_full)
+        return self.law.verify(inputs) if on.size else {}
+
     def law_inputs(self, point, pulley, frozen, rolls, v0, q_full, v_full):
-        """The pairs that are in contact (by their gap, or frozen on) of those given, and the
-        inputs of a user's law there (a dict of ``friction_laws.INPUTS``)."""
+        """The indices of the pairs in contact (by their gap, or frozen on) among those given,
+        and the inputs of a user's law there (a dict of ``friction_laws.INPUTS``)."""
         inputs = kernel.law_inputs(point, pulley, self._points, rolls, self.c_c, v0, q_full,
                                    v_full)
-        on = (frozen > 0) | ((frozen < 0) & (inputs[:, 0] < 0.0))
+        on = np.flatnonzero((frozen > 0) | ((frozen < 0) & (inputs[:, 0] < 0.0)))
         area = self.area[point[on]]
-        normal = inputs[on, 5]
-        return on, dict(relative=inputs[on, 1:3], tangent=inputs[on, 3:5], normal_force=normal,
+        inputs = inputs[on]
+        normal = inputs[:, 5]
+        return on, dict(relative=inputs[:, 1:3], tangent=inputs[:, 3:5], normal_force=normal,
                         area=area, pressure=normal / area, mu=self.mu, c_cT=self.c_cT)
 
-    def _user_friction(self, point, pulley, frozen, rolls, v0, q_full, v_full, derivatives, t):
+    def _user_friction(self, point, pulley, frozen, direction, rolls, v0, q_full, v_full,
+                       derivatives, t):
         """The user's law at the pairs in contact, as ``contact_kernels.GIVEN`` rows."""
         on, inputs = self.law_inputs(point, pulley, frozen, rolls, v0, q_full, v_full)
         given = np.zeros((point.size, len(kernel.GIVEN)))
-        if np.any(on):
+        if on.size:
             # frozen pairs carry STICK + the law's branch (``branches``)
-            branch = frozen[on] - self.STICK if np.all(frozen[on] > 0) else None
-            given[on] = self.law.forces(inputs, branch, derivatives, t)[2]
+            held = ((frozen[on] - self.STICK, direction[on]) if np.all(frozen[on] > 0)
+                    else None)
+            given[on] = self.law.forces(inputs, held, derivatives, t)[2]
         return given
 
     # --- assembly --------------------------------------------------------------------------
@@ -234,9 +256,7 @@ class RollContact(Term):
             return branches
         index = point * self.n_pulleys + pulley
         if self.law.kernel == kernel.GIVEN_LAW:
-            # a user's law names its own pieces; no band: its switch is not known here
-            branches[index] = self.STICK if stick else out[:, kernel.BRANCH]
-            return branches
+            return self._user_branches(branches, index, out, previous, stick)
         branch = out[:, kernel.BRANCH].astype(np.int8)
         slip = (branch >= self.SLIP_FORWARD) & (not stick)
         forward = (out[:, kernel.SLIP_RATE] >= 0.0) | self.law.held_direction
@@ -265,6 +285,26 @@ class RollContact(Term):
         if self.law.held_direction:
             branches[self.n_pairs + index] = np.where(slip, out[:, kernel.SLIP_X], 0.0)
             branches[2 * self.n_pairs + index] = np.where(slip, out[:, kernel.SLIP_Y], 0.0)
+        return branches
+
+    def _user_branches(self, branches, index, out, previous, stick):
+        """``branches`` of a user's law: its own pieces (STICK + the law's branch; no band, its
+        switch is not known here) and, if it holds them, the directions of the slipping
+        pairs; a slip that turned by more than 90 degrees since ``previous`` sticks."""
+        codes = np.full(index.size, self.STICK) if stick else out[:, kernel.BRANCH]
+        slip = codes > self.STICK
+        direction = out[:, [kernel.SLIP_X, kernel.SLIP_Y]]
+        if self.law.held_direction and previous is not None:
+            held = np.stack((previous[self.n_pairs + index],
+                             previous[2 * self.n_pairs + index]), axis=1)
+            turned = (previous[index] > self.STICK) & (
+                np.einsum("pi,pi->p", held, direction) < 0.0)
+            codes = np.where(slip & turned, self.STICK, codes)
+            slip &= ~turned
+        branches[index] = codes
+        if self.law.held_direction:
+            branches[self.n_pairs + index] = np.where(slip, direction[:, 0], 0.0)
+            branches[2 * self.n_pairs + index] = np.where(slip, direction[:, 1], 0.0)
         return branches
 
     # --- what the contact does (output) ----------------------------------------------------

@@ -34,7 +34,12 @@ point is on by the law, 0 being sticking (``slipping_points`` counts the others)
 ``branch`` an integer array it evaluates every point on that piece, extended smoothly past
 its switch (as a piecewise-smooth law's frozen branches, see ``solvers.newton``).  The solver
 then freezes the pieces within a pass, checks them after it converged and solves again if
-they changed, and finishes with semi-smooth Newton where they do not settle.  A law without
+they changed, and finishes with semi-smooth Newton where they do not settle.  A law whose
+slip force is singular where w = 0 (mu |F_N| w / |w|: Newton's iterates may cross it) also
+takes ``direction``: on frozen pieces the unit direction of w at each point when its piece
+was set (zero where that piece is 0), to slip along within the pass; None when the law
+evaluates on its own.  A slip that has turned by more than 90 degrees since (it passed
+through w = 0) is set to piece 0, sticking, as the built-in vector law does.  A law without
 ``branch`` is taken as smooth: its kinks are crossed by semi-smooth Newton alone, with the
 derivative of the piece a point is on.
 """
@@ -80,6 +85,7 @@ def friction_law(law):
 
 # what a user's law is called with besides its parameters
 INPUTS = ("relative", "tangent", "normal_force", "area", "pressure", "mu", "c_cT")
+FROZEN = ("branch", "direction")      # what a law with switches is given on frozen pieces
 _STEP = 1e-20       # complex step: no cancellation, so any step far below the inputs' scale
 
 
@@ -106,7 +112,7 @@ class _ComplexStep(np.ndarray):
     part of a law evaluated on them is the derivative times the step."""
 
     def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
-        plain = tuple(np.asarray(x) if isinstance(x, _ComplexStep) else x for x in inputs)
+        plain = tuple(x.view(np.ndarray) if isinstance(x, _ComplexStep) else x for x in inputs)
         if "out" in kwargs:
             kwargs["out"] = tuple(np.asarray(x) if isinstance(x, _ComplexStep) else x
                                   for x in kwargs["out"])
@@ -145,28 +151,40 @@ _CONTINUED = {
 }
 
 
-def _signature_problem(function, parameters, branched):
-    """Why ``function`` cannot be called with the inputs and ``parameters``, or None."""
+def _parameters(function):
+    try:
+        return inspect.signature(function).parameters
+    except (TypeError, ValueError):
+        return {}
+
+
+def _signature_problem(function, parameters):
+    """Why ``function`` cannot be called with the inputs and ``parameters``, or None.  A
+    parameter must be a named argument even if the function takes ``**inputs`` (which is for
+    the inputs it does not use): a misspelt parameter is not swallowed."""
     try:
         signature = inspect.signature(function)
     except (TypeError, ValueError):
         return None
-    names = [n for n, p in signature.parameters.items()
-             if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)]
+    named = {n: p for n, p in signature.parameters.items()
+             if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)}
     open_ended = any(p.kind == p.VAR_KEYWORD for p in signature.parameters.values())
+    name = getattr(function, "__name__", "the law")
     given = ", ".join(parameters) or "none"
+    own = [n for n in named if n not in INPUTS + FROZEN]
     for key in parameters:
-        if key not in names and not open_ended:
-            own = [n for n in names if n not in INPUTS and n != "branch"]
-            return (f"parameter {key!r} is not an argument of {function.__name__} (its "
-                    f"parameters: {', '.join(own) or 'none'}; law_parameters given: {given})")
-    supplied = set(INPUTS) | set(parameters) | ({"branch"} if branched else set())
-    for name, p in signature.parameters.items():
-        if p.default is p.empty and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY) \
-                and name not in supplied:
-            what = "parameter" if name not in INPUTS else "input"
-            return (f"{function.__name__} needs the {what} {name!r}, which it is not given "
-                    f"(law_parameters given: {given}; inputs: {', '.join(INPUTS)})")
+        if key not in named:
+            return (f"parameter {key!r} is not an argument of {name} (its parameters: "
+                    f"{', '.join(own) or 'none'}; law_parameters given: {given})")
+    missing = [n for n in INPUTS if n not in named]
+    if missing and not open_ended:
+        return (f"{name} must take every input ({', '.join(INPUTS)}), or **inputs for those it "
+                f"does not use; it does not take {', '.join(missing)}")
+    supplied = set(INPUTS) | set(parameters) | set(FROZEN)
+    for arg, p in named.items():
+        if p.default is p.empty and arg not in supplied:
+            return (f"{name} needs the parameter {arg!r}, which it is not given "
+                    f"(law_parameters given: {given})")
     return None
 
 
@@ -186,7 +204,6 @@ class UserLaw:
     kernel = kernel.GIVEN_LAW
     damps_normal = None
     start_from = None
-    held_direction = False
 
     def __init__(self, function, tangent=None, *, name=None, **parameters):
         if not callable(function) or (tangent is not None and not callable(tangent)):
@@ -195,7 +212,7 @@ class UserLaw:
         self.name = name or getattr(function, "__name__", "law")
         self.where = f'friction law "{self.name}"'
         for key, value in parameters.items():
-            if key in INPUTS or key == "branch":
+            if key in INPUTS + FROZEN:
                 raise LawDefinitionError(f"{self.where}: parameter {key!r} would hide the "
                                          "input of that name")
             if isinstance(value, bool) or not isinstance(value, numbers.Real) or \
@@ -203,49 +220,46 @@ class UserLaw:
                 raise LawDefinitionError(f"{self.where}: parameter {key} = {value!r} must be a "
                                          "finite number")
         self.parameters = {k: float(v) for k, v in parameters.items()}
-        try:
-            self.branched = "branch" in inspect.signature(function).parameters
-        except (TypeError, ValueError):
-            self.branched = False
+        # which of FROZEN each function takes
+        self._frozen = {f: [k for k in FROZEN if k in _parameters(f)] for f in (function, tangent)
+                        if f is not None}
+        self.branched = "branch" in self._frozen[function]
+        self.held_direction = "direction" in self._frozen[function]
+        if self.held_direction and not self.branched:
+            raise LawDefinitionError(f"{self.where}: a law that takes direction must take "
+                                     "branch too (the direction is held on frozen branches)")
         for f in (function, tangent):
-            problem = f is not None and _signature_problem(f, self.parameters,
-                                                           self.branched and f is function)
+            problem = f is not None and _signature_problem(f, self.parameters)
             if problem:
                 raise LawDefinitionError(f"{self.where}: {problem}")
 
     # ---- evaluation -----------------------------------------------------------------------
 
-    def forces(self, inputs, branch=None, derivatives=False, t=None):
+    def forces(self, inputs, frozen=None, derivatives=False, t=None):
         """(F_T (n, 2), branch (n,) or None, given (n, len(contact_kernels.GIVEN))) at the
-        points of ``inputs`` (a dict of INPUTS); ``branch``: the pieces to evaluate on (None:
-        the law's own).  ``given`` holds F_T, the branch and, with ``derivatives``, the
-        derivatives of F_T.  Raises ``LawError`` (at time t) if the law fails."""
+        points of ``inputs`` (a dict of INPUTS); ``frozen``: (branch, direction), the pieces
+        to evaluate on and the held slip directions (None: the law's own).  ``given`` holds
+        F_T, the branch and, with ``derivatives``, the derivatives of F_T (else zeros).
+        Raises ``LawError`` (at time t) if the law fails."""
         n = len(inputs["normal_force"])
         given = np.zeros((n, len(kernel.GIVEN)))
         if derivatives and self.tangent is None:
-            force, found, d_relative, d_normal, d_tangent = self._complex_step(inputs, branch, t)
+            found = self._complex_step(inputs, frozen, t, given)
         else:
-            force, found = self._call(inputs, branch, t, n)
+            given[:, 0:2], found = self._call(inputs, frozen, t, n)
             if derivatives:
-                d_relative, d_normal, d_tangent = self._given_tangent(inputs, branch, t, n)
-        given[:, 0:2] = force
-        given[:, 10] = kernel.STICK + (found if found is not None else 0)
-        if derivatives:
-            given[:, 2:6] = d_relative.reshape(n, 4)
-            given[:, 6:8] = d_normal
-            # t_roll turns along t_roll^perp only (it stays a unit vector)
-            turn = np.stack((-inputs["tangent"][:, 1], inputs["tangent"][:, 0]), axis=1)
-            given[:, 8:10] = (np.einsum("kij,kj->ki", d_tangent, turn) if d_tangent.ndim == 3
-                              else d_tangent)
-            if not np.all(np.isfinite(given[:, 2:10])):
-                raise LawError(self.where, "its derivatives are not finite"
-                               + _first_bad(inputs, np.isfinite(given[:, 2:10]).all(axis=1)), t)
-        return force, found, given
+                self._given_tangent(inputs, frozen, t, n, given)
+        given[:, 10] = kernel.STICK if found is None else kernel.STICK + found
+        if derivatives and not np.isfinite(given[:, 2:10]).all():
+            raise LawError(self.where, "its derivatives are not finite"
+                           + _first_bad(inputs, np.isfinite(given[:, 2:10]).all(axis=1)), t)
+        return given[:, 0:2], found, given
 
-    def _arguments(self, inputs, branch):
+    def _arguments(self, function, inputs, frozen):
         arguments = {**inputs, **self.parameters}
-        if self.branched:
-            arguments["branch"] = branch
+        for k, key in enumerate(FROZEN):
+            if key in self._frozen[function]:
+                arguments[key] = None if frozen is None else frozen[k]
         return arguments
 
     def _run(self, function, arguments, t):
@@ -259,81 +273,128 @@ class UserLaw:
             raise LawError(self.where, f"{type(err).__name__}: {first}".rstrip(": "), t) \
                 from None
 
-    def _call(self, inputs, branch, t, n):
-        """F_T (n, 2) and the branch of the law's own evaluation (checked)."""
-        return self._checked(self._run(self.function, self._arguments(inputs, branch), t),
-                             inputs, t, n)
+    def _call(self, inputs, frozen, t, n):
+        """F_T (n, 2) and the branch of the law's evaluation (checked)."""
+        value = self._run(self.function, self._arguments(self.function, inputs, frozen), t)
+        return self._checked(value, inputs, t, n)
 
-    def _checked(self, value, inputs, t, n, complex_step=False):
-        found = None
+    def _checked(self, value, inputs, t, n, copies=1):
+        """F_T and branch of a law's ``value`` on ``copies`` of the n points of ``inputs``."""
+        found, calls = None, copies * n
         if self.branched:
             if not (isinstance(value, tuple) and len(value) == 2):
                 raise LawError(self.where, "takes a branch, so it must return (force, branch)",
                                t)
             value, found = value
             found = np.asarray(found)
-            if found.shape != (n,) or not (np.issubdtype(found.dtype, np.integer)
-                                           or np.all(np.real(found) == np.round(np.real(found)))):
+            whole = found.dtype.kind in "iub" or (
+                found.dtype.kind in "fc" and np.array_equal(found, np.round(np.real(found))))
+            if found.shape != (calls,) or not whole:
                 raise LawError(self.where, f"returns a branch of shape {found.shape} "
                                f"({found.dtype}); it must be whole numbers, one per point, "
-                               f"({n},)", t)
-            found = np.real(found).astype(np.int64)
-            if np.any(found < 0):
+                               f"({calls},)", t)
+            found = found.astype(np.int64)
+            if found.min(initial=0) < 0:
                 raise LawError(self.where, "returns a negative branch (they are >= 0, 0 "
                                "sticking)", t)
         force = np.asarray(value)
-        if force.shape != (n, 2):
-            raise LawError(self.where, f"returns shape {force.shape}; it must return the "
-                           f"friction force on the belt, (points, 2) = ({n}, 2) [N]", t)
-        if not complex_step and np.iscomplexobj(force):
+        if force.shape != (calls, 2):
+            raise LawError(self.where, f"returns shape {force.shape} for {calls} points; it must "
+                           f"return the friction force on the belt, (points, 2) = ({calls}, 2) "
+                           "[N]", t)
+        if copies == 1 and np.iscomplexobj(force):
             raise LawError(self.where, "returns complex numbers", t)
-        finite = np.isfinite(force).all(axis=1)
-        if not np.all(finite):
+        if not np.isfinite(force).all():
+            finite = np.isfinite(force).all(axis=1).reshape(copies, n).all(axis=0)
             raise LawError(self.where, "returns NaN or Inf" + _first_bad(inputs, finite), t)
         return force, found
 
-    def _complex_step(self, inputs, branch, t):
-        """F_T, branch and dF_T / d(relative_x, relative_y, |F_N|, tangent along its turn),
-        from one call on the points repeated 4 times, each copy stepped in one direction."""
+    def _complex_step(self, inputs, frozen, t, given):
+        """F_T and dF_T / d(relative_x, relative_y, |F_N|, tangent along its turn) into
+        ``given``, from one call on the points repeated 4 times, each copy stepped in one
+        direction; returns the branch."""
         n = len(inputs["normal_force"])
-        turn = np.stack((-inputs["tangent"][:, 1], inputs["tangent"][:, 0]), axis=1)
-        stepped = {key: _repeat(np.asarray(value, dtype=complex)) if np.ndim(value) else value
+        stepped = {key: _repeat(value, complex) if np.ndim(value) else value
                    for key, value in inputs.items()}
         h = 1j * _STEP
+        tangent = inputs["tangent"]
         stepped["relative"][0:n, 0] += h
         stepped["relative"][n:2 * n, 1] += h
         stepped["normal_force"][2 * n:3 * n] += h
         stepped["pressure"][2 * n:3 * n] += h / inputs["area"]
-        stepped["tangent"][3 * n:] += h * turn
+        stepped["tangent"][3 * n:, 0] -= h * tangent[:, 1]          # t_roll^perp
+        stepped["tangent"][3 * n:, 1] += h * tangent[:, 0]
         stepped = {key: value.view(_ComplexStep) if isinstance(value, np.ndarray) else value
                    for key, value in stepped.items()}
-        tiled = None if branch is None else np.tile(branch, 4)
-        value = self._run(self.function, self._arguments(stepped, tiled), t)
-        every = {key: _repeat(v) if np.ndim(v) else v for key, v in inputs.items()}
-        force, found = self._checked(value, every, t, 4 * n, complex_step=True)
+        held = None if frozen is None else tuple(_repeat(f) for f in frozen)
+        value = self._run(self.function, self._arguments(self.function, stepped, held), t)
+        force, found = self._checked(value, inputs, t, n, copies=4)
         if not np.iscomplexobj(force) and np.any(force != 0.0):
             raise LawError(self.where, "leaves complex arithmetic (float(), math.*, np.real "
                            "...), so its derivatives cannot come by complex step: use numpy "
                            "functions, or give law_tangent", t)
-        derivative = np.imag(force).reshape(4, n, 2) / _STEP
-        d_relative = np.stack((derivative[0], derivative[1]), axis=2)     # (n, i, j)
-        return (np.real(force[:n]), None if found is None else found[:n], d_relative,
-                derivative[2], derivative[3])
+        given[:, 0:2] = np.real(force[:n])
+        derivative = np.imag(force) / _STEP
+        # as GIVEN: dF_x/dw_x, dF_x/dw_y, dF_y/dw_x, dF_y/dw_y, then by |F_N| and the turn
+        given[:, 2], given[:, 4] = derivative[0:n, 0], derivative[0:n, 1]
+        given[:, 3], given[:, 5] = derivative[n:2 * n, 0], derivative[n:2 * n, 1]
+        given[:, 6:8] = derivative[2 * n:3 * n]
+        given[:, 8:10] = derivative[3 * n:]
+        return None if found is None else found[:n]
 
-    def _given_tangent(self, inputs, branch, t, n):
-        value = self._run(self.tangent, self._arguments(inputs, branch), t)
+    def _given_tangent(self, inputs, frozen, t, n, given):
+        """The derivatives of F_T by ``law_tangent`` into ``given``."""
+        value = self._run(self.tangent, self._arguments(self.tangent, inputs, frozen), t)
         if not (isinstance(value, tuple) and len(value) in (2, 3)):
             raise LawError(self.where, "law_tangent must return (d_relative, d_normal_force"
                            "[, d_tangent])", t)
-        d_relative, d_normal = np.asarray(value[0], float), np.asarray(value[1], float)
-        d_tangent = np.asarray(value[2], float) if len(value) == 3 else np.zeros((n, 2, 2))
-        for got, shape, what in ((d_relative, (n, 2, 2), "d_relative"),
-                                 (d_normal, (n, 2), "d_normal_force"),
-                                 (d_tangent, (n, 2, 2), "d_tangent")):
+        parts = [np.asarray(v, float) for v in value]
+        for got, shape, what in zip(parts, ((n, 2, 2), (n, 2), (n, 2, 2)),
+                                    ("d_relative", "d_normal_force", "d_tangent")):
             if got.shape != shape:
                 raise LawError(self.where, f"law_tangent's {what} has shape {got.shape}, not "
                                f"{shape}", t)
-        return d_relative, d_normal, d_tangent
+        given[:, 2:6] = parts[0].reshape(n, 4)
+        given[:, 6:8] = parts[1]
+        if len(parts) == 3:                 # t_roll turns along t_roll^perp only
+            tangent = inputs["tangent"]
+            given[:, 8:10] = parts[2][:, :, 1] * tangent[:, :1] - parts[2][:, :, 0] * tangent[:, 1:]
+
+    def verify(self, inputs):
+        """Evaluate the law and its derivatives at the points of ``inputs`` (raises
+        ``LawError`` if it fails) and compare the derivatives with central differences, on the
+        law's own branches.  Returns the largest difference relative to the largest
+        derivative of each kind (relative velocity, normal force, tangent)."""
+        n = len(inputs["normal_force"])
+        given = self.forces(inputs, derivatives=True)[2]
+        turn = np.stack((-inputs["tangent"][:, 1], inputs["tangent"][:, 0]), axis=1)
+        speed = np.linalg.norm(inputs["relative"], axis=1)
+        step = np.finfo(float).eps ** (1.0 / 3.0)
+        h_w = step * np.maximum(speed, 1e-6)
+        h_n = step * np.maximum(np.abs(inputs["normal_force"]), 1e-6)
+        directions = (("relative", np.stack((h_w, 0 * h_w), axis=1), None),
+                      ("relative", np.stack((0 * h_w, h_w), axis=1), None),
+                      ("normal_force", h_n, h_n / inputs["area"]),
+                      ("tangent", step * turn, None))
+        differences = []
+        for key, h, pressure in directions:
+            sides = []
+            for sign in (1.0, -1.0):
+                shifted = dict(inputs)
+                shifted[key] = inputs[key] + sign * h
+                if pressure is not None:
+                    shifted["pressure"] = inputs["pressure"] + sign * pressure
+                sides.append(self._call(shifted, None, None, n)[0])
+            size = h if h.ndim == 1 else (h_w if key == "relative" else np.full(n, step))
+            differences.append((sides[0] - sides[1]) / (2.0 * size[:, None]))
+        expected = (np.stack(differences[:2], axis=2).reshape(n, 4), differences[2],
+                    differences[3])
+        given = (given[:, 2:6], given[:, 6:8], given[:, 8:10])
+        errors = {}
+        for what, a, b in zip(("relative", "normal_force", "tangent"), given, expected):
+            scale = max(np.abs(a).max(initial=0.0), np.abs(b).max(initial=0.0))
+            errors[what] = float(np.abs(a - b).max(initial=0.0) / scale) if scale > 0 else 0.0
+        return errors
 
     def describe(self):
         parts = ["branches declared" if self.branched else "smooth (no branches declared)",
@@ -344,9 +405,12 @@ class UserLaw:
         return f"user friction law {self.name} ({'; '.join(parts)})"
 
 
-def _repeat(value, times=4):
-    """``value`` (n, ...) repeated along its first axis."""
-    return np.tile(value, (times,) + (1,) * (np.ndim(value) - 1))
+def _repeat(value, dtype=None, times=4):
+    """``value`` (n, ...) repeated ``times`` along its first axis (a new array)."""
+    value = np.asarray(value)
+    out = np.empty((times,) + value.shape, dtype=dtype or value.dtype)
+    out[...] = value
+    return out.reshape((times * value.shape[0],) + value.shape[1:])
 
 
 def _first_bad(inputs, good):

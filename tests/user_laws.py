@@ -9,15 +9,16 @@ import numpy as np
 STICK, SLIP = 0, 1
 
 
-def vector(relative, normal_force, area, mu, c_cT, branch=None, **inputs):
+def vector(relative, normal_force, area, mu, c_cT, branch=None, direction=None, **inputs):
     """Eq 49: F_T = c_cT A_c w while c_cT A_c |w| <= mu |F_N| (stick), mu |F_N| w / |w|
-    otherwise (slip), w = v_roll - v_c; branches 0 stick, 1 slip."""
+    otherwise (slip), w = v_roll - v_c; branches 0 stick, 1 slip; on frozen branches a slip
+    along its held direction."""
     speed = np.linalg.norm(relative, axis=1)
     creep = c_cT * area
     bound = mu * normal_force
     slips = creep * speed > bound if branch is None else branch == SLIP
-    slip_force = (bound / np.maximum(speed, 1e-300))[:, None] * relative
-    force = np.where(slips[:, None], slip_force, creep[:, None] * relative)
+    along = relative / np.maximum(speed, 1e-300)[:, None] if direction is None else direction
+    force = np.where(slips[:, None], bound[:, None] * along, creep[:, None] * relative)
     return force, np.where(slips, SLIP, STICK)
 
 
@@ -26,15 +27,22 @@ def vector_smooth(relative, normal_force, area, mu, c_cT, **inputs):
     return vector(relative, normal_force, area, mu, c_cT)[0]
 
 
-def vector_tangent(relative, normal_force, area, mu, c_cT, branch=None, **inputs):
+def vector_free_direction(relative, normal_force, area, mu, c_cT, branch=None, **inputs):
+    """Eq 49 with branches but no held direction (a slip follows w / |w| within a pass)."""
+    return vector(relative, normal_force, area, mu, c_cT, branch)
+
+
+def vector_tangent(relative, normal_force, area, mu, c_cT, branch=None, direction=None,
+                   **inputs):
     """The derivatives of ``vector`` by hand: (dF_T/d relative, dF_T/d |F_N|)."""
     speed = np.linalg.norm(relative, axis=1)
     creep = c_cT * area
     slips = creep * speed > mu * normal_force if branch is None else branch == SLIP
-    e = relative / np.maximum(speed, 1e-300)[:, None]
+    e = relative / np.maximum(speed, 1e-300)[:, None] if direction is None else direction
     eye = np.eye(2)[None]
-    slip = (mu * normal_force / np.maximum(speed, 1e-300))[:, None, None] * (
-        eye - e[:, :, None] * e[:, None, :])
+    slip = (0.0 if direction is not None else
+            (mu * normal_force / np.maximum(speed, 1e-300))[:, None, None] * (
+                eye - e[:, :, None] * e[:, None, :]))
     d_relative = np.where(slips[:, None, None], slip, creep[:, None, None] * eye)
     d_normal = np.where(slips[:, None], mu * e, 0.0)
     return d_relative, d_normal

@@ -17,12 +17,14 @@ STICK, SLIP = 0, 1
 
 
 def stribeck(relative, normal_force, area, mu, c_cT, mu_static, v_stribeck, branch=None,
-             **inputs):
+             direction=None, **inputs):
     speed = np.linalg.norm(relative, axis=1)
     friction = mu + (mu_static - mu) * np.exp(-(speed / v_stribeck) ** 2)
     creep = c_cT * area
     slips = creep * speed > friction * normal_force if branch is None else branch == SLIP
-    # a slipping point's direction w / |w| (guarded: a frozen slip may pass through w = 0)
-    slip_force = (friction * normal_force / np.maximum(speed, 1e-12))[:, None] * relative
-    force = np.where(slips[:, None], slip_force, creep[:, None] * relative)
+    # the slip along w / |w|, or on frozen branches along the direction held (w / |w| is
+    # singular at w = 0, which the solver's iterates may cross)
+    along = relative / np.maximum(speed, 1e-300)[:, None] if direction is None else direction
+    force = np.where(slips[:, None], (friction * normal_force)[:, None] * along,
+                     creep[:, None] * relative)
     return force, np.where(slips, SLIP, STICK)

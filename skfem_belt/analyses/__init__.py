@@ -2,6 +2,8 @@
 import numpy as np
 
 from ..build import build_model
+from ..contact import RollContact
+from ..friction_laws import LawError
 from ..schema import SceneError
 from .common import (AnalysisFailed, OutputFolderError, Result, RunInterrupted, check_output,
                      finish, output_path, prepare_output)
@@ -23,10 +25,41 @@ def check(scene, model):
     if kind in CHECKS:
         CHECKS[kind](scene, model)
     q, zero = model.initial(), np.zeros(model.n)
-    R, J = model.evaluate(q, zero, zero, 0.0 if kind == "dynamic" else None)
+    t = 0.0 if kind == "dynamic" else None
+    try:
+        _check_friction_law(model, q, t)
+        R, J = model.evaluate(q, zero, zero, t)
+    except LawError as err:
+        raise SceneError(err.message(kind)) from None
     if not (np.all(np.isfinite(R)) and np.all(np.isfinite(J.data))):
         raise SceneError("the model's residual or tangent at the initial state is not finite "
                          "(check the material and contact values)")
+
+
+# a user's law whose derivatives differ more from central differences is reported: central
+# differences of a smooth law agree to about 1e-8, a wrong derivative is wrong by O(1)
+LAW_MISMATCH = 1e-5
+
+
+def _check_friction_law(model, q, t):
+    """A user's friction law at the initial contact points: it runs, and its derivatives are
+    those of the force."""
+    contact = model.term_of(RollContact)
+    if contact is None:
+        return
+    q_full, v_full = model.expand(q), np.zeros(model.n_full)
+    errors = contact.check_law(q_full, v_full, t, model.speed(t)[0])
+    if not errors:
+        return
+    law = contact.law
+    by = (f"law_tangent {law.tangent.__name__}" if law.tangent is not None else
+          "complex step (does the law leave complex arithmetic: float(), math.*, np.real?)")
+    wrong = [f"d/d {what} by {error:.1e}" for what, error in errors.items()
+             if not error <= LAW_MISMATCH]
+    if wrong:
+        raise SceneError(f"{law.where}: its derivatives by {by} differ from central "
+                         f"differences at the initial contact points ({', '.join(wrong)}, "
+                         "relative to the largest)")
 
 
 def run(scene, out=None, progress=None, terms=(), force=False, resume=False, painter=None,
@@ -48,6 +81,16 @@ def run(scene, out=None, progress=None, terms=(), force=False, resume=False, pai
     check_output(path, force, resume)                # before the model is built: fail fast
     model = build_model(scene, terms, **model_options)
     path = prepare_output(path, force, resume)
+    try:
+        return _analysis(kind, scene, model, path, progress, resume, painter)
+    except LawError as err:
+        # a user's law failed: the run stops with its message; what was written stays
+        message = err.message(kind)
+        summary = {"kind": kind, "converged": False, "error": message, "scene": scene.data}
+        finish(path, Result(kind, False, summary, model, None, out=path), message)
+
+
+def _analysis(kind, scene, model, path, progress, resume, painter):
     if kind in RESUMABLE:                 # stops cleanly after its current step by itself
         return ANALYSES[kind](scene, model, path, progress, resume=resume, painter=painter)
     try:
