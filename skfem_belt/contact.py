@@ -18,9 +18,9 @@ at the same point, so the belt's torque on the pulley is -(p_c - m) x F.  The pu
 velocity m_t enters v_roll because the paper's driving pulley is shifted.
 
 The friction law is one of ``friction_laws.LAWS`` by name or a law object (a user's own,
-``friction_laws.UserLaw``).  ``friction = "vector"`` (the default) is eq 49 as written: the whole relative velocity, whose
-normal part (the rate of penetration) the friction law then damps too, up to the Coulomb
-bound.  ``friction = "tangential"`` takes only the tangential slip rate
+``friction_laws.UserLaw``).  ``friction = "vector"`` (the default) is eq 49 as written: the
+whole relative velocity, whose normal part (the rate of penetration) the friction law then
+damps too, up to the Coulomb bound.  ``friction = "tangential"`` takes only the tangential slip rate
 s = (v_roll - v_c) . t_roll, F_T = sat(c_cT A_c s, mu |F_N|) t_roll: then nothing damps the
 contact's normal vibration (about sqrt(c_c A_c / (rho A L / 2)) = 3000 rad/s for the paper's
 belt), which a time step has to resolve.
@@ -40,7 +40,10 @@ branch, updated between passes (and a slip that turned by more than 90 degrees s
 Candidates: only the (point, pulley) pairs whose centreline point lies within R + 1.5 margin
 of the centre are run (margin: H plus the longest element by default; a list kept while
 nothing moved more than a quarter of the margin).  The law itself runs compiled, pair by pair
-(``contact_kernels.roll_contact``); ``contact_law.py`` is the same law in numpy, to read.
+(``contact_kernels.roll_contact``); ``contact_law.py`` is the same law in numpy, to read.  A
+user's law runs in numpy over the pairs in contact, and its force and derivatives go through
+the same compiled loop (``contact_kernels.given_law``); its branches are its own (no band),
+with held slip directions if it takes them (``friction_laws``).
 """
 from contextlib import contextmanager
 
@@ -394,5 +397,6 @@ class RollContact(Term):
 
     def describe(self):
         points = self.n_pairs // max(self.n_pulleys, 1)
-        return (f"roll contact (eqs 40-49): {self.law.describe()}, mu = {self.mu:g}, c_c = {self.c_c:.3g} N/m^3, "
-                f"c_cT = {self.c_cT:.3g} N s/m^3, {points} contact points x {self.n_pulleys} pulleys")
+        return (f"roll contact (eqs 40-49): {self.law.describe()}, mu = {self.mu:g}, "
+                f"c_c = {self.c_c:.3g} N/m^3, c_cT = {self.c_cT:.3g} N s/m^3, {points} contact "
+                f"points x {self.n_pulleys} pulleys")

@@ -292,3 +292,26 @@ def test_eq_49_in_numpy_drives_the_paper_belt_drive_as_the_built_in_law(tmp_path
     assert np.abs(omega).max() > 1.0
     assert np.abs(omega_user - omega).max() <= 1e-4
     assert loops["user"] <= 2.0 * loops["built_in"], loops
+
+
+@pytest.mark.slow
+def test_stationary_drive_with_the_tangential_law_in_numpy(tmp_path):
+    """The stationary drive (tests/data/belt_drive_stationary.toml, the tangential law) with
+    the law written in numpy: the same steady state, driver torque and v0 to 1e-9."""
+    scene = ROOT / "tests" / "data" / "belt_drive_stationary.toml"
+    text = scene.read_text().replace('friction = "tangential"',
+                                     f'law = "{LAW_FILE}:tangential"')
+    mesh = '"../../meshes/paper_ale_40.vtu"'
+    assert mesh in text
+    user_scene = tmp_path / "user.toml"
+    user_scene.write_text(text.replace(mesh, f'"{ROOT / "meshes" / "paper_ale_40.vtu"}"'))
+    summaries = {}
+    for name, path in (("built_in", scene), ("user", user_scene)):
+        done = cli("run", path, "--out", tmp_path / name, "--quiet", cwd=tmp_path)
+        assert done.returncode == 0, done.stderr
+        summaries[name] = json.loads((tmp_path / name / "summary.json").read_text())
+    built_in, user = summaries["built_in"], summaries["user"]
+    torque = built_in["pulleys"]["driver"]["torque"]
+    assert abs(torque) > 1.0
+    assert abs(user["pulleys"]["driver"]["torque"] - torque) <= 1e-9 * abs(torque)
+    assert abs(user["v0"] - built_in["v0"]) <= 1e-9 * built_in["v0"]

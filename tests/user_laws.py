@@ -49,11 +49,12 @@ def vector_tangent(relative, normal_force, area, mu, c_cT, branch=None, directio
 
 
 def tangential(relative, tangent, normal_force, area, mu, c_cT, **inputs):
-    """Eq 49 along the roll's tangent (the built-in "tangential" law), smooth branches not
-    declared: it reads ``tangent``, whose derivative the contact's tangent then needs."""
+    """Eq 49 along the roll's tangent (the built-in "tangential" law), branches not declared:
+    it reads ``tangent``, whose derivative the contact's tangent then needs.  A pair that the
+    solver holds in contact past g = 0 has a negative normal force: no friction there."""
     rate = np.sum(relative * tangent, axis=1)
     creep = c_cT * area * rate
-    bound = mu * normal_force
+    bound = mu * np.maximum(normal_force, 0.0)
     return np.clip(creep, -bound, bound)[:, None] * tangent
 
 
