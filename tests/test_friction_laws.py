@@ -212,7 +212,7 @@ def test_check_says_how_the_law_is_differentiated(tmp_path):
     done = cli("check", SCENE, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert ("user friction law stribeck.py:stribeck (branches declared; derivatives by complex "
-            "step; mu_static = 1.2, v_stribeck = 0.01)") in done.stdout
+            "step; mu_static = 1.2, v_stribeck = 0.05)") in done.stdout
 
 
 def test_a_law_that_fails_during_a_run_stops_it_with_one_line(tmp_path):
