@@ -9,6 +9,8 @@ outward:
 - ``element``, ``mesh``, ``path``, ``section``: discretisation, reference geometry, material
 - ``terms``     one module per physical term (inertia, elastica, transport, damping, gravity,
                 loads), the term protocol (``terms.base``) and a user's own forms (``FormTerm``)
+- ``contact``, ``friction_laws``: roll contact (eqs 40-49); its friction laws by name and a
+                user's own (``UserLaw``)
 - ``model``     DOF layout, supports; the evaluation loop over the terms
 - ``solvers``   Newton, statics, stability, time integration (``solvers.dynamics.integrate``
                 returns a ``Solution`` with ``stats``; ``solvers.history.HistoryObserver``)
@@ -29,7 +31,8 @@ import importlib
 # name -> the module that defines it
 _API = {
     "AnalysisFailed": "analyses", "Result": "analyses", "run": "analyses",
-    "build_model": "build", "PiecewiseLinear": "functions", "BeltMesh": "mesh",
+    "build_model": "build", "UserLaw": "friction_laws", "PiecewiseLinear": "functions",
+    "BeltMesh": "mesh",
     "BeltModel": "model", "Support": "model",
     "Arc": "path", "Chain": "path", "Line": "path", "arc": "path", "circle": "path",
     "line": "path", "Scene": "scene", "load_scene": "scene", "SceneError": "schema",
