@@ -366,8 +366,12 @@ class UserLaw:
     def verify(self, inputs):
         """Evaluate the law and its derivatives at the points of ``inputs`` (raises
         ``LawError`` if it fails) and compare the derivatives with central differences, on the
-        law's own branches.  Returns the largest difference relative to the largest
-        derivative of each kind (relative velocity, normal force, tangent)."""
+        law's own branches; at the points as given and again with relative velocities swept
+        from 1e-6 to 1 m/s in every direction (a state at rest shows only a law's sticking).
+        Returns the largest difference relative to the largest derivative of each kind
+        (relative velocity, normal force, tangent)."""
+        self.forces(inputs, t=None)                  # a failure at the points as they are
+        inputs = _with_swept_slip(inputs)
         n = len(inputs["normal_force"])
         given = self.forces(inputs, derivatives=True)[2]
         turn = np.stack((-inputs["tangent"][:, 1], inputs["tangent"][:, 0]), axis=1)
@@ -406,6 +410,19 @@ class UserLaw:
         if self.parameters:
             parts.append(", ".join(f"{k} = {v:g}" for k, v in self.parameters.items()))
         return f"user friction law {self.name} ({'; '.join(parts)})"
+
+
+def _with_swept_slip(inputs):
+    """``inputs`` and a copy whose relative velocities run from 1e-6 to 1 m/s, turning by the
+    golden angle from point to point against the roll's tangent."""
+    n = len(inputs["normal_force"])
+    speed = np.geomspace(1e-6, 1.0, n)
+    angle = 2.399963229728653 * np.arange(n)
+    t = inputs["tangent"]
+    swept = dict(inputs, relative=speed[:, None] * (np.cos(angle)[:, None] * t + np.sin(
+        angle)[:, None] * np.stack((-t[:, 1], t[:, 0]), axis=1)))
+    return {key: np.concatenate((value, swept[key])) if np.ndim(value) else value
+            for key, value in inputs.items()}
 
 
 def _repeat(value, dtype=None, times=4):

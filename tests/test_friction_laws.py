@@ -188,8 +188,10 @@ def test_bad_law_definitions(function, parameters, message):
 @pytest.mark.parametrize("name, message", [
     ("failing", "ZeroDivisionError: the law divided by zero at t = 0 s in the dynamic analysis"),
     ("not_finite", "returns NaN or Inf at 68 of 68 contact points"),
-    ("wrong_shape", "returns shape (272,) for 272 points; it must return the friction force"),
-    ("real_only", "its derivatives by complex step (does the law leave complex arithmetic"),
+    ("wrong_shape", "returns shape (68,) for 68 points; it must return the friction force on "
+     "the belt, (points, 2) = (68, 2) [N]"),
+    ("real_only", "leaves complex arithmetic (float(), math.*, np.real ...), so its derivatives "
+     "cannot come by complex step"),
 ])
 def test_check_evaluates_the_law_at_the_initial_contact_points(tmp_path, name, message):
     done = cli("check", SCENE, "--set", f'contact.law="{LAW_FILE}:{name}"', "--set",
@@ -206,6 +208,24 @@ def test_check_lists_the_parameters_given(tmp_path):
     assert done.returncode == 2
     assert ("parameter 'v_strib' is not an argument of stribeck (its parameters: mu_static, "
             "v_stribeck; law_parameters given: mu_static, v_strib)") in done.stderr
+
+
+@pytest.mark.parametrize("tangent, problem", [
+    ("vector_tangent", None),
+    ("vector_wrong_tangent", "its derivatives by law_tangent vector_wrong_tangent differ from "
+     "central differences at the initial contact points (d/d normal_force by 2.0e+00"),
+])
+def test_check_compares_law_tangent_with_central_differences(tmp_path, tangent, problem):
+    """At the initial state of the paper's drive the belt is at rest: every point sticks, and
+    dF_T/d|F_N| = 0; the check sweeps the slip velocity too, and finds a slip's derivative."""
+    done = cli("check", SCENE, "--set", f'contact.law="{LAW_FILE}:vector"', "--set",
+               f'contact.law_tangent="{LAW_FILE}:{tangent}"', "--set",
+               "contact.law_parameters={}", cwd=tmp_path)
+    if problem is None:
+        assert done.returncode == 0, done.stderr
+        assert f"derivatives by {tangent}" in done.stdout
+    else:
+        assert done.returncode == 2 and problem in done.stderr, done.stderr
 
 
 def test_check_says_how_the_law_is_differentiated(tmp_path):

@@ -48,6 +48,14 @@ def vector_tangent(relative, normal_force, area, mu, c_cT, branch=None, directio
     return d_relative, d_normal
 
 
+def vector_wrong_tangent(relative, normal_force, area, mu, c_cT, branch=None, direction=None,
+                         **inputs):
+    """``vector_tangent`` with the sign of dF_T/d|F_N| wrong."""
+    d_relative, d_normal = vector_tangent(relative, normal_force, area, mu, c_cT, branch,
+                                          direction)
+    return d_relative, -d_normal
+
+
 def tangential(relative, tangent, normal_force, area, mu, c_cT, **inputs):
     """Eq 49 along the roll's tangent (the built-in "tangential" law), branches not declared:
     it reads ``tangent``, whose derivative the contact's tangent then needs.  A pair that the

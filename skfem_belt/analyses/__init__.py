@@ -42,8 +42,8 @@ LAW_MISMATCH = 1e-5
 
 
 def _check_friction_law(model, q, t):
-    """A user's friction law at the initial contact points: it runs, and its derivatives are
-    those of the force."""
+    """A user's friction law at the initial contact points (and there with swept slip
+    velocities, ``UserLaw.verify``): it runs, and its derivatives are those of the force."""
     contact = model.term_of(RollContact)
     if contact is None:
         return
