@@ -115,9 +115,9 @@ class _ComplexStep(np.ndarray):
     part of a law evaluated on them is the derivative times the step."""
 
     def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
-        plain = tuple(x.view(np.ndarray) if isinstance(x, _ComplexStep) else x for x in inputs)
+        plain = [x.view(np.ndarray) if type(x) is _ComplexStep else x for x in inputs]
         if "out" in kwargs:
-            kwargs["out"] = tuple(np.asarray(x) if isinstance(x, _ComplexStep) else x
+            kwargs["out"] = tuple(x.view(np.ndarray) if type(x) is _ComplexStep else x
                                   for x in kwargs["out"])
         if method == "__call__" and ufunc in _CONTINUED and not kwargs:
             result = _CONTINUED[ufunc](*plain)
@@ -134,7 +134,7 @@ class _ComplexStep(np.ndarray):
 def _wrap(result):
     if isinstance(result, tuple):
         return tuple(_wrap(r) for r in result)
-    if isinstance(result, np.ndarray) and np.iscomplexobj(result):
+    if type(result) is np.ndarray and result.dtype.kind == "c":
         return result.view(_ComplexStep)
     return result
 

@@ -293,25 +293,27 @@ def history(folder):
 @pytest.mark.slow
 def test_eq_49_in_numpy_drives_the_paper_belt_drive_as_the_built_in_law(tmp_path):
     """driven.omega within 1e-4 rad/s over 0.3 s (it reaches 5 rad/s), the time loop at most
-    twice the built-in law's (summary.json stats; the user's law costs a numpy call on 4 n
-    points per Jacobian)."""
+    twice the built-in law's (summary.json stats, the faster of two runs each, alternated:
+    on a shared machine one run's loop time varies by more than the law costs; the user's
+    law costs a numpy call on 4 n points per Jacobian)."""
     scene = ROOT / "examples" / "paper_belt_drive_ale.toml"
     text = scene.read_text().replace('friction = "vector"', f'law = "{LAW_FILE}:vector"')
     user_scene = tmp_path / "user.toml"
     user_scene.write_text(text)
-    loops = {}
-    for name, path in (("built_in", scene), ("user", user_scene)):
-        done = cli("run", path, "--set", "analysis.t_end=0.3", "--out", tmp_path / name,
-                   "--quiet", cwd=tmp_path)
-        assert done.returncode == 0, done.stderr
-        loops[name] = json.loads((tmp_path / name / "summary.json").read_text())["stats"][
-            "wall_time_s"]
+    loops = {"built_in": [], "user": []}
+    for _ in range(2):
+        for name, path in (("built_in", scene), ("user", user_scene)):
+            done = cli("run", path, "--set", "analysis.t_end=0.3", "--out", tmp_path / name,
+                       "--quiet", cwd=tmp_path)
+            assert done.returncode == 0, done.stderr
+            loops[name].append(json.loads((tmp_path / name / "summary.json").read_text())[
+                "stats"]["wall_time_s"])
     t, omega = history(tmp_path / "built_in")
     t_user, omega_user = history(tmp_path / "user")
     assert np.array_equal(t, t_user)
     assert np.abs(omega).max() > 1.0
     assert np.abs(omega_user - omega).max() <= 1e-4
-    assert loops["user"] <= 2.0 * loops["built_in"], loops
+    assert min(loops["user"]) <= 2.0 * min(loops["built_in"]), loops
 
 
 @pytest.mark.slow
