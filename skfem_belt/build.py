@@ -198,6 +198,9 @@ def build_model(scene, terms=(), **options):
             c = data["contact"]
             if not (section.width > 0 and section.thickness > 0):
                 raise SceneError("[contact] needs belt.width and belt.thickness")
+            unused = [k for k in ("law_parameters", "law_tangent") if k in c and "law" not in c]
+            if unused:
+                raise SceneError(f"contact.{unused[0]} is given without contact.law")
             law = _user_law(c, directory) if "law" in c else c["friction"]
             extra.append(RollContact(drive, c["c_c"], c["c_cT"], c["mu"], law,
                                      points_per_element=c["points_per_element"]))

@@ -20,10 +20,10 @@ velocity m_t enters v_roll because the paper's driving pulley is shifted.
 The friction law is one of ``friction_laws.LAWS`` by name or a law object (a user's own,
 ``friction_laws.UserLaw``).  ``friction = "vector"`` (the default) is eq 49 as written: the
 whole relative velocity, whose normal part (the rate of penetration) the friction law then
-damps too, up to the Coulomb bound.  ``friction = "tangential"`` takes only the tangential slip rate
-s = (v_roll - v_c) . t_roll, F_T = sat(c_cT A_c s, mu |F_N|) t_roll: then nothing damps the
-contact's normal vibration (about sqrt(c_c A_c / (rho A L / 2)) = 3000 rad/s for the paper's
-belt), which a time step has to resolve.
+damps too, up to the Coulomb bound.  ``friction = "tangential"`` takes only the tangential
+slip rate s = (v_roll - v_c) . t_roll, F_T = sat(c_cT A_c s, mu |F_N|) t_roll: then nothing
+damps the contact's normal vibration (about sqrt(c_c A_c / (rho A L / 2)) = 3000 rad/s for the
+paper's belt), which a time step has to resolve.
 
 Switches: the law is continuous (F_N -> 0 as g -> 0, the stick and slip branches meet where
 c_cT |v_roll - v_c| = mu |F_N|) but its derivative jumps at contact/no-contact and at

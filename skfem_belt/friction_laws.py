@@ -28,8 +28,9 @@ built-in slip force mu |F_N| turns into a pull; a Coulomb bound of mu max(|F_N|,
 Its derivatives by relative, normal_force (with pressure) and tangent are computed by complex
 step, exactly (to round-off) and in one call of the law on 4 n points; |x|, sign, hypot and
 np.linalg.norm are continued analytically there, so that a law may use them, but the law must
-not leave complex arithmetic (float(), math.*, np.real): ``check`` says so if it does.  ``law_tangent`` (same arguments) gives them instead: (d_relative (n, 2, 2),
-d_normal_force (n, 2)[, d_tangent (n, 2, 2)]), d_relative[k, i, j] = dF_T,i / d relative_j.
+not leave complex arithmetic (float(), math.*, np.real): ``check`` says so if it does.
+``law_tangent`` (same arguments) gives them instead: (d_relative (n, 2, 2), d_normal_force
+(n, 2)[, d_tangent (n, 2, 2)]), d_relative[k, i, j] = dF_T,i / d relative_j.
 
 Switches (stick/slip): a law with kinks declares them.  If the function takes an argument
 ``branch``, it returns (F_T, branch): branch (n,) integers >= 0 naming the smooth piece each

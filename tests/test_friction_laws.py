@@ -228,6 +228,13 @@ def test_check_compares_law_tangent_with_central_differences(tmp_path, tangent, 
         assert done.returncode == 2 and problem in done.stderr, done.stderr
 
 
+def test_law_parameters_without_a_law(tmp_path):
+    scene = ROOT / "examples" / "paper_belt_drive_ale.toml"
+    done = cli("check", scene, "--set", "contact.law_parameters={v_s=0.1}", cwd=tmp_path)
+    assert done.returncode == 2
+    assert "contact.law_parameters is given without contact.law" in done.stderr
+
+
 def test_check_says_how_the_law_is_differentiated(tmp_path):
     done = cli("check", SCENE, cwd=tmp_path)
     assert done.returncode == 0, done.stderr
