@@ -242,7 +242,11 @@ def test_check_says_how_the_law_is_differentiated(tmp_path):
             "step; mu_static = 1.2, v_stribeck = 0.05)") in done.stdout
 
 
-def test_a_law_that_fails_during_a_run_stops_it_with_one_line(tmp_path):
+@pytest.mark.parametrize("failure, message", [
+    ("raise ValueError('moving')", "ValueError: moving"),
+    ("return relative * float('nan')", "returns NaN or Inf at "),
+])
+def test_a_law_that_fails_during_a_run_stops_it_with_one_line(tmp_path, failure, message):
     """The law fails at its 20th call, some steps into the run: exit 1, the law, time and
     analysis named; summary.json says the same."""
     law_file = tmp_path / "late.py"
@@ -251,7 +255,7 @@ def test_a_law_that_fails_during_a_run_stops_it_with_one_line(tmp_path):
         "def late(relative, normal_force, area, mu, c_cT, **inputs):\n"
         "    calls.append(1)\n"
         "    if len(calls) >= 20:\n"
-        "        raise ValueError('moving')\n"
+        f"        {failure}\n"
         "    return c_cT * area[:, None] * relative\n")
     out = tmp_path / "out"
     done = cli("run", SCENE, "--set", 'contact.law="late.py:late"', "--set",
@@ -260,13 +264,12 @@ def test_a_law_that_fails_during_a_run_stops_it_with_one_line(tmp_path):
     assert done.returncode == 1
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1, done.stderr
-    assert lines[0].startswith('skfem-belt: friction law "late.py:late": ValueError: moving at '
-                               "t = ")
+    assert lines[0].startswith(f'skfem-belt: friction law "late.py:late": {message}')
     assert " s in the dynamic analysis (partial results in " in lines[0]
     t = float(lines[0].split(" at t = ")[1].split(" s ")[0])
     assert 0.0 < t < 0.4
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["converged"] is False and "ValueError: moving" in summary["error"]
+    assert summary["converged"] is False and message in summary["error"]
 
 
 def test_law_error_message():
