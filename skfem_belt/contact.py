@@ -17,12 +17,13 @@ F = F_N + F_T acts on the belt at p_c (generalised force F . dp_c/dq); -F acts o
 at the same point, so the belt's torque on the pulley is -(p_c - m) x F.  The pulley centre
 velocity m_t enters v_roll because the paper's driving pulley is shifted.
 
-``friction = "vector"`` (the default) is eq 49 as written: the whole relative velocity, whose
-normal part (the rate of penetration) the friction law then damps too, up to the Coulomb
-bound.  ``friction = "tangential"`` takes only the tangential slip rate
-s = (v_roll - v_c) . t_roll, F_T = sat(c_cT A_c s, mu |F_N|) t_roll: then nothing damps the
-contact's normal vibration (about sqrt(c_c A_c / (rho A L / 2)) = 3000 rad/s for the paper's
-belt), which a time step has to resolve.
+The friction law is one of ``friction_laws.LAWS`` by name or a law object (a user's own,
+``friction_laws.UserLaw``).  ``friction = "vector"`` (the default) is eq 49 as written: the
+whole relative velocity, whose normal part (the rate of penetration) the friction law then
+damps too, up to the Coulomb bound.  ``friction = "tangential"`` takes only the tangential
+slip rate s = (v_roll - v_c) . t_roll, F_T = sat(c_cT A_c s, mu |F_N|) t_roll: then nothing
+damps the contact's normal vibration (about sqrt(c_c A_c / (rho A L / 2)) = 3000 rad/s for the
+paper's belt), which a time step has to resolve.
 
 Switches: the law is continuous (F_N -> 0 as g -> 0, the stick and slip branches meet where
 c_cT |v_roll - v_c| = mu |F_N|) but its derivative jumps at contact/no-contact and at
@@ -39,22 +40,20 @@ branch, updated between passes (and a slip that turned by more than 90 degrees s
 Candidates: only the (point, pulley) pairs whose centreline point lies within R + 1.5 margin
 of the centre are run (margin: H plus the longest element by default; a list kept while
 nothing moved more than a quarter of the margin).  The law itself runs compiled, pair by pair
-(``contact_kernels.roll_contact``); ``contact_law.py`` is the same law in numpy, to read.
+(``contact_kernels.roll_contact``); ``contact_law.py`` is the same law in numpy, to read.  A
+user's law runs in numpy over the pairs in contact, and its force and derivatives go through
+the same compiled loop (``contact_kernels.given_law``); its branches are its own (no band),
+with held slip directions if it takes them (``friction_laws``).
 """
 from contextlib import contextmanager
 
 import numpy as np
 
 from . import contact_kernels as kernel
+from . import friction_laws
 from .contact_law import dot, perp, surface_point
 from .element import hermite_shape
 from .terms.base import Term
-
-
-def _is_vector_law(friction):
-    if friction not in ("vector", "tangential"):
-        raise ValueError(f"friction must be 'vector' or 'tangential', got {friction!r}")
-    return friction == "vector"
 
 
 class RollContact(Term):
@@ -71,7 +70,7 @@ class RollContact(Term):
         if not (c_c > 0 and c_cT >= 0 and mu >= 0 and 0 <= hysteresis < 1):
             raise ValueError("contact needs c_c > 0, c_cT >= 0, mu >= 0, 0 <= hysteresis < 1")
         super().__init__()
-        self.vector_law = _is_vector_law(friction)
+        self.law = friction_laws.friction_law(friction)
         if int(points_per_element) != points_per_element or points_per_element < 1:
             raise ValueError(f"points_per_element must be a whole number >= 1, got "
                              f"{points_per_element!r}")
@@ -83,13 +82,13 @@ class RollContact(Term):
 
     @contextmanager
     def friction_law(self, friction):
-        """Evaluate with the reading ``friction`` of eq 49 ("vector" or "tangential") inside
-        the block: a solver can start the vector law from the tangential law's solution."""
-        saved, self.vector_law = self.vector_law, _is_vector_law(friction)
+        """Evaluate with the law ``friction`` (a name or a law) inside the block: a solver can
+        start the vector law from the tangential law's solution."""
+        saved, self.law = self.law, friction_laws.friction_law(friction)
         try:
             yield self
         finally:
-            self.vector_law = saved
+            self.law = saved
 
     # --- term protocol ---------------------------------------------------------------------
     def blocks(self, model):
@@ -182,15 +181,61 @@ class RollContact(Term):
         jacobian = assemble and acc.jacobian
         dataK, cK = acc.target("K") if jacobian else (self._dummy, 0.0)
         dataC, cC = acc.target("C") if jacobian else (self._dummy, 0.0)
-        rolls = kernel.Rolls(state.center, state.center_velocity, state.omega, state.radius,
-                             state.dof, self._slot)
-        law = (self.c_c, self.c_cT, self.mu, self.vector_law)          # a ``kernel.Law``
+        rolls = self._rolls(state)
+        law = (self.c_c, self.c_cT, self.mu, self.law.kernel)          # a ``kernel.Law``
         target = kernel.Target(assemble, jacobian, acc.residual if assemble else self._dummy,
                                self._element_positions, self._coupled_positions,
                                dataK, cK, dataC, cC)
+        given = (self._user_friction(point, pulley, frozen, direction, rolls, v0, q_full, v_full,
+                                     jacobian, t)
+                 if self.law.kernel == kernel.GIVEN_LAW else None)
         kernel.roll_contact(point, pulley, frozen, direction, self._points, rolls, law, v0,
-                            q_full, v_full, target, out)
+                            q_full, v_full, target, out, given)
         return point, pulley, out, state
+
+    def _rolls(self, state):
+        return kernel.Rolls(state.center, state.center_velocity, state.omega, state.radius,
+                            state.dof, self._slot)
+
+    def check_law(self, q_full, v_full, t, v0):
+        """A user's law evaluated at the pairs in contact at this state (or, if none is, at
+        every candidate pair), its derivatives compared with central differences there: the
+        largest relative difference of each kind (``UserLaw.verify``), or None for a built-in
+        law.  Raises ``friction_laws.LawError`` if the law fails."""
+        if self.law.kernel != kernel.GIVEN_LAW:
+            return None
+        state = self.pulleys.state(q_full, v_full, t)
+        point, pulley, frozen, _ = self._candidates(q_full, state)
+        rolls = self._rolls(state)
+        on, inputs = self.law_inputs(point, pulley, frozen, rolls, v0, q_full, v_full)
+        if not on.size:
+            on, inputs = self.law_inputs(point, pulley, np.ones_like(frozen), rolls, v0,
+                                         q_full, v_full)
+        return self.law.verify(inputs) if on.size else {}
+
+    def law_inputs(self, point, pulley, frozen, rolls, v0, q_full, v_full):
+        """The indices of the pairs in contact (by their gap, or frozen on) among those given,
+        and the inputs of a user's law there (a dict of ``friction_laws.INPUTS``)."""
+        inputs = kernel.law_inputs(point, pulley, self._points, rolls, self.c_c, v0, q_full,
+                                   v_full)
+        on = np.flatnonzero((frozen > 0) | ((frozen < 0) & (inputs[:, 0] < 0.0)))
+        area = self.area[point[on]]
+        inputs = inputs[on]
+        normal = inputs[:, 5]
+        return on, dict(relative=inputs[:, 1:3], tangent=inputs[:, 3:5], normal_force=normal,
+                        area=area, pressure=normal / area, mu=self.mu, c_cT=self.c_cT)
+
+    def _user_friction(self, point, pulley, frozen, direction, rolls, v0, q_full, v_full,
+                       derivatives, t):
+        """The user's law at the pairs in contact, as ``contact_kernels.GIVEN`` rows."""
+        on, inputs = self.law_inputs(point, pulley, frozen, rolls, v0, q_full, v_full)
+        given = np.zeros((point.size, len(kernel.GIVEN)))
+        if on.size:
+            # frozen pairs carry STICK + the law's branch (``branches``)
+            held = ((frozen[on] - self.STICK, direction[on]) if np.all(frozen[on] > 0)
+                    else None)
+            given[on] = self.law.forces(inputs, held, derivatives, t)[2]
+        return given
 
     # --- assembly --------------------------------------------------------------------------
     def add(self, model, s, acc):
@@ -212,10 +257,12 @@ class RollContact(Term):
         point, pulley, out, _ = self._evaluate(s.q, s.v, s.t, s.v0, s.conditions)
         if point.size == 0:
             return branches
+        index = point * self.n_pulleys + pulley
+        if self.law.kernel == kernel.GIVEN_LAW:
+            return self._user_branches(branches, index, out, previous, stick)
         branch = out[:, kernel.BRANCH].astype(np.int8)
         slip = (branch >= self.SLIP_FORWARD) & (not stick)
-        forward = (out[:, kernel.SLIP_RATE] >= 0.0) | self.vector_law
-        index = point * self.n_pulleys + pulley
+        forward = (out[:, kernel.SLIP_RATE] >= 0.0) | self.law.held_direction
         if previous is not None:
             old = previous[index].astype(np.int8)
             area = self.area[point]
@@ -224,7 +271,7 @@ class RollContact(Term):
             was_slip = old >= self.SLIP_FORWARD
             was_forward = old == self.SLIP_FORWARD
             keep = (old != self.OFF) & (np.abs(ratio - 1.0) <= self.hysteresis)
-            if self.vector_law:                 # reversed: the slip turned by more than 90 deg
+            if self.law.held_direction:         # reversed: the slip turned by more than 90 deg
                 held = np.stack((previous[self.n_pairs + index],
                                  previous[2 * self.n_pairs + index]), axis=1)
                 slip_now = out[:, [kernel.SLIP_X, kernel.SLIP_Y]]
@@ -238,9 +285,29 @@ class RollContact(Term):
             forward = np.where(keep & was_slip, was_forward, forward)
         branches[index] = np.where(slip, np.where(forward, self.SLIP_FORWARD,
                                                   self.SLIP_BACKWARD), self.STICK)
-        if self.vector_law:
+        if self.law.held_direction:
             branches[self.n_pairs + index] = np.where(slip, out[:, kernel.SLIP_X], 0.0)
             branches[2 * self.n_pairs + index] = np.where(slip, out[:, kernel.SLIP_Y], 0.0)
+        return branches
+
+    def _user_branches(self, branches, index, out, previous, stick):
+        """``branches`` of a user's law: its own pieces (STICK + the law's branch; no band, its
+        switch is not known here) and, if it holds them, the directions of the slipping
+        pairs; a slip that turned by more than 90 degrees since ``previous`` sticks."""
+        codes = np.full(index.size, self.STICK) if stick else out[:, kernel.BRANCH]
+        slip = codes > self.STICK
+        direction = out[:, [kernel.SLIP_X, kernel.SLIP_Y]]
+        if self.law.held_direction and previous is not None:
+            held = np.stack((previous[self.n_pairs + index],
+                             previous[2 * self.n_pairs + index]), axis=1)
+            turned = (previous[index] > self.STICK) & (
+                np.einsum("pi,pi->p", held, direction) < 0.0)
+            codes = np.where(slip & turned, self.STICK, codes)
+            slip &= ~turned
+        branches[index] = codes
+        if self.law.held_direction:
+            branches[self.n_pairs + index] = np.where(slip, direction[:, 0], 0.0)
+            branches[2 * self.n_pairs + index] = np.where(slip, direction[:, 1], 0.0)
         return branches
 
     # --- what the contact does (output) ----------------------------------------------------
@@ -363,6 +430,6 @@ class RollContact(Term):
 
     def describe(self):
         points = self.n_pairs // max(self.n_pulleys, 1)
-        return (f"roll contact (eqs 40-49): {'vector' if self.vector_law else 'tangential'} "
-                f"friction law, mu = {self.mu:g}, c_c = {self.c_c:.3g} N/m^3, "
-                f"c_cT = {self.c_cT:.3g} N s/m^3, {points} contact points x {self.n_pulleys} pulleys")
+        return (f"roll contact (eqs 40-49): {self.law.describe()}, mu = {self.mu:g}, "
+                f"c_c = {self.c_c:.3g} N/m^3, c_cT = {self.c_cT:.3g} N s/m^3, {points} contact "
+                f"points x {self.n_pulleys} pulleys")
