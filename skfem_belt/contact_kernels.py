@@ -380,9 +380,10 @@ def roll_contact(point, pulley, frozen, held, points, rolls, law, v0, q, v, targ
     direction (vector law).  ``points``, ``rolls``, ``law``, ``target``: the named tuples
     above; q, v: full DOF vectors.  With ``target.assemble`` the forces go into the residual
     and, with ``target.jacobian``, the tangent into the data vectors."""
-    # as plain tuples: numba types a named tuple argument in Python, ~1 us each call
-    _roll_contact(point, pulley, frozen, held, tuple(points), tuple(rolls), tuple(law), v0, q, v,
-                  tuple(target), out)
+    # as plain tuples: numba types a named tuple argument in Python, ~1 us each call; the
+    # pairs contiguous (np.nonzero's are strided views), one specialisation to compile
+    _roll_contact(np.ascontiguousarray(point), np.ascontiguousarray(pulley), frozen, held,
+                  tuple(points), tuple(rolls), tuple(law), v0, q, v, tuple(target), out)
 
 
 @njit(cache=True)
