@@ -1,4 +1,4 @@
-"""Command line: ``skfem-belt run | check | sweep | plot | render | mesh``.
+"""Command line: ``skfem-belt run | check | sweep | plot | render | mesh | columns``.
 
 Exit codes: 0 done, 1 the solver stopped early (what was computed is written; for a sweep:
 some case failed, its reason is in sweep.csv), 2 bad input
@@ -14,6 +14,7 @@ from .analyses import AnalysisFailed, OutputFolderError, RunInterrupted, check, 
 from .analyses.common import check_output, is_previous_output, output_path
 from .beltpath import write_mesh
 from .build import build_model
+from .columns import markdown, text_table
 from .pictures import Painter
 from .plots import plot_results
 from .progress import CaseProgress, on_terminal, terminal_progress
@@ -28,7 +29,8 @@ Scene files are TOML, SI units throughout.  Every run writes into its output fol
 summary.json, nodes.csv (x,rx,ry,drx,dry), profile.csv (x,rx,ry,axial_force,bending_moment,
 curvature), belt.vtu (ParaView) and state.npz; a dynamic run also history.csv and belt.pvd.
 The output folder starts empty: an earlier skfem-belt output there is cleared, a folder
-with anything else is refused unless --force.  The scene format:
+with anything else is refused unless --force.  `skfem-belt columns` prints every output
+column and value (name, SI unit, meaning, sign; also docs/columns.md).  The scene format:
 """
 
 SET_HELP = ("override a scene value, as TOML (repeatable): contact.mu=0.5, analysis.t_end=2, "
@@ -48,6 +50,7 @@ EXAMPLES = {
     "plot": "example:\n  skfem-belt plot out/paper_belt_drive_ale",
     "render": "example:\n  skfem-belt render out/paper_belt_drive_ale",
     "mesh": "example:\n  skfem-belt mesh examples/paper_belt_drive_ale.toml ale_40.vtu",
+    "columns": "examples:\n  skfem-belt columns\n  skfem-belt columns --markdown > docs/columns.md",
 }
 
 
@@ -107,6 +110,11 @@ def _parser():
                      "arc length x and region tags), to reuse or edit")
     mesh_p.add_argument("scene", help="scene file (TOML)")
     mesh_p.add_argument("file", help="mesh file to write (.vtu)")
+    columns_p = command("columns", "print every column of the output files (history.csv, "
+                        "profile.csv, nodes.csv, sweep.csv, modes.csv), value of summary.json "
+                        "and .vtu array: name, SI unit, meaning, sign")
+    columns_p.add_argument("--markdown", action="store_true",
+                           help="as docs/columns.md (which is made so)")
     return parser
 
 
@@ -236,8 +244,13 @@ def _mesh(args):
     return 0
 
 
+def _columns(args):
+    print(markdown() if args.markdown else text_table() + "\n", end="")
+    return 0
+
+
 COMMANDS = {"run": _run, "check": _check, "sweep": _sweep, "plot": _plot, "render": _render,
-            "mesh": _mesh}
+            "mesh": _mesh, "columns": _columns}
 
 
 if __name__ == "__main__":

@@ -8,26 +8,8 @@ pulleys, ``pulleys`` (each pulley's rim and one spoke at its rotation angle, so 
 rotation, and slip against the belt, shows).  ``belt.vtu`` / ``pulleys.vtu`` hold the final
 state; a dynamic run's ``belt.pvd`` names ``frames/belt_NNNNN.vtu`` (part 0) and
 ``frames/pulleys_NNNNN.vtu`` (part 1) at strictly increasing times: ParaView opens it as a
-multiblock with one block per part.  Point data, SI units:
-
-============  ================  =====  ======================================================
-part          array             unit   what
-============  ================  =====  ======================================================
-belt          x                 m      reference arc length
-belt          displacement      m      r - r_reference (vector, z = 0)
-belt          velocity          m/s    material velocity r_t + v0 r' (vector, eq 48)
-belt          speed             m/s    belt (material) speed, the velocity's length
-belt          axial_force       N      N = EA eps
-belt          bending_moment    N m    M = EI (K - K0)
-belt          curvature         1/m    material curvature K (eq 36)
-belt          contact_pressure  Pa     c_c max(-gap, 0), with roll contact (eq 43)
-belt          slip_velocity     m/s    belt surface minus pulley rim velocity along the belt
-                                       tangent (``RollContact.fields``); NaN off contact
-pulleys       pulley            -      index of the pulley in the scene's ``[[pulley]]`` list
-pulleys       angle             rad    rotation angle (the spoke's direction)
-pulleys       omega             rad/s  angular velocity
-pulleys       velocity          m/s    rigid-body velocity m_t + omega e_z x (p - m) (vector)
-============  ================  =====  ======================================================
+multiblock with one block per part, named after them.  The point data, their SI units
+and meanings: ``columns.COLUMNS`` (files belt.vtu and pulleys.vtu).
 
 ParaView does not show units, so each array also carries its unit as VTK's ``UNITS_LABEL``
 information key (``array.GetInformation().Get(vtkDataArray.UNITS_LABEL())``; meshio ignores
@@ -43,26 +25,9 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from .columns import BELT_VTU, PULLEYS_VTU, find
 from .pulleys import Pulleys
 
-# name: (label in pictures, SI unit) of every quantity written to .vtu, .csv and pictures
-QUANTITIES = {
-    "t": ("time t", "s"),
-    "x": ("reference arc length x", "m"),
-    "displacement": ("displacement", "m"),
-    "velocity": ("velocity", "m/s"),
-    "speed": ("belt speed", "m/s"),
-    "axial_force": ("axial force N", "N"),
-    "bending_moment": ("bending moment M", "N m"),
-    "curvature": ("curvature K", "1/m"),
-    "contact_pressure": ("contact pressure", "Pa"),
-    "slip_velocity": ("slip velocity", "m/s"),
-    "angle": ("pulley angle", "rad"),
-    "omega": ("angular velocity omega", "rad/s"),
-    "v0": ("transport speed v0", "m/s"),
-    "frequency": ("angular frequency Im lambda", "rad/s"),
-    "growth": ("growth rate Re lambda", "1/s"),
-}
 
 
 def _plain(value):
@@ -125,12 +90,6 @@ class CsvAppender:
 
     def close(self):
         self.file.close()
-
-
-def label(name):
-    """Axis or colour-bar label of a written quantity, e.g. "axial force N [N]"."""
-    text, unit = QUANTITIES[name]
-    return f"{text} [{unit}]"
 
 
 def pulley_term(model):
@@ -222,12 +181,12 @@ def write_vtu(path, mesh, t=None):
         meshio.write(temporary, mesh, file_format="vtu", compression=None)
         tree = ElementTree.parse(temporary)
         for array in tree.getroot().iter("DataArray"):
-            unit = QUANTITIES.get(array.get("Name"), (None, None))[1]
-            if unit is not None:
+            column = find(array.get("Name"), BELT_VTU) or find(array.get("Name"), PULLEYS_VTU)
+            if column is not None and column.unit != "-":
                 # after the data: meshio reads the element's leading text, VTK the key
                 key = ElementTree.SubElement(array, "InformationKey", name="UNITS_LABEL",
                                              location="vtkDataArray")
-                key.text = unit
+                key.text = column.unit
         if t is not None:
             grid = tree.getroot().find("UnstructuredGrid")
             field = ElementTree.Element("FieldData")

@@ -1,6 +1,6 @@
 """PNG plots with matplotlib, from results in memory or from the files of a result folder.
 
-Every axis says its quantity and SI unit (``output.label``).  The figures are drawn on
+Every axis says its quantity and SI unit (``columns.label``).  The figures are drawn on
 ``matplotlib.figure.Figure`` with the Agg canvas, without pyplot: no screen is needed and the
 backend of a session that imports skfem-belt is left alone.
 """
@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .output import label
+from .columns import label, unit
 
 # relative size below which a number is the solvers' round-off: a growth rate |Re lambda|
 # against |lambda|, the spread of a field against its values
@@ -86,7 +86,7 @@ def plot_modes(path, rows):
         sel = mode == k
         ax1.plot(v0[sel], omega[sel], "o-", ms=3, label=f"mode {int(k)}")
         ax2.plot(v0[sel], growth[sel], "o-", ms=3)
-    ax1.set_ylabel(label("frequency"))
+    ax1.set_ylabel(f"angular frequency Im lambda [{unit('omega')}]")
     ax2.set_ylabel(label("growth"))
     ax2.set_xlabel(label("v0"))
     ax2.set_title(f"growth below {ROUND_OFF:g} |lambda| (round-off) shown as 0",

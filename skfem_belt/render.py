@@ -2,7 +2,7 @@
 (GIF), from the files of a result folder alone (``belt.vtu``, ``pulleys.vtu``, ``belt.pvd``,
 ``summary.json`` for the pulley names).
 
-Colour bars name the quantity and its SI unit (``output.label``) with enough digits to tell
+Colour bars name the quantity and its SI unit (``columns.label``) with enough digits to tell
 their ticks apart; every picture shows the time and the pulleys' names.  The animation keeps
 one colour range and one view over all frames, so that colours and positions compare.
 """
@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .output import RIM_POINTS, label
+from .columns import label
+from .output import RIM_POINTS
 from .plots import display_range
 
 SIZE = (1024, 640)                      # pixels, width x height

@@ -223,10 +223,13 @@ def run_case(data, source, overrides, out):
 
 
 def headline(summary, out):
-    """The headline results of a run: the scalar values of summary.json, a stationary run's
-    ``<pulley>.omega`` / ``.torque``, and a dynamic run's pulley columns at its last step."""
+    """The headline results of a run: the scalar values of summary.json, how many warnings
+    it has and the first, a stationary run's ``<pulley>.omega`` / ``.torque``, and a dynamic
+    run's pulley columns at its last step."""
     row = {k: v for k, v in summary.items()
            if isinstance(v, (bool, int, float, str)) and k not in ("error", "wall_time_s")}
+    warnings = summary.get("warnings", [])
+    row.update(warnings=len(warnings), first_warning=warnings[0] if warnings else "")
     for name, values in summary.get("pulleys", {}).items():
         row.update({f"{name}.{k}": v for k, v in values.items() if k in ("omega", "torque")})
     history = Path(out) / "history.csv"

@@ -1,7 +1,6 @@
 """ParaView output: the .pvd series of a dynamic run opens as ParaView opens it (pyvista's PVD
 reader, every frame) and every .vtu reads with meshio; frames carry the belt's fields with
 their units, the pulleys as a block of their own that turns; the series' times increase."""
-import re
 from pathlib import Path
 from types import SimpleNamespace
 from xml.etree import ElementTree
@@ -11,9 +10,9 @@ import numpy as np
 import pytest
 
 import skfem_belt as sb
-from skfem_belt import output
 from skfem_belt.analyses.dynamic import Recorder
-from skfem_belt.output import QUANTITIES, RIM_POINTS, PvdSeries
+from skfem_belt.columns import BELT_VTU, PULLEYS_VTU, find
+from skfem_belt.output import RIM_POINTS, PvdSeries
 
 pv = pytest.importorskip("pyvista")
 from vtkmodules.vtkCommonCore import vtkDataArray  # noqa: E402
@@ -82,12 +81,14 @@ def test_every_frame_opens_in_the_pvd_reader_and_in_meshio(drive):
 
 def test_fields_carry_their_units_and_are_documented(drive):
     belt, pulleys = pv.read(drive.out / "belt.vtu"), pv.read(drive.out / "pulleys.vtu")
-    for dataset in (belt, pulleys):
+    for dataset, file in ((belt, BELT_VTU), (pulleys, PULLEYS_VTU)):
         for name, unit in units(dataset).items():
-            assert unit == (QUANTITIES[name][1] if name != "pulley" else None), name
+            expected = find(name, file).unit
+            assert unit == (expected if expected != "-" else None), name
     readme = (ROOT / "README.md").read_text()
-    for name in BELT_FIELDS + PULLEY_FIELDS:
-        assert re.search(rf"^\S+\s+{name}\s", output.__doc__, re.M), f"{name} not in the table"
+    for name, file in [(n, BELT_VTU) for n in BELT_FIELDS] + [(n, PULLEYS_VTU)
+                                                              for n in PULLEY_FIELDS]:
+        assert find(name, file) is not None, f"{name} not in the table"
         assert f"`{name}`" in readme, f"{name} not in the README"
 
 

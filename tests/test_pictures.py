@@ -14,7 +14,7 @@ import pytest
 
 import skfem_belt as sb
 from skfem_belt import pictures
-from skfem_belt.output import label
+from skfem_belt.columns import label
 from skfem_belt.plots import (_wraps, display_range, plot_results, read_csv, scene_pulleys,
                               significant_growth)
 
@@ -140,7 +140,7 @@ def test_modes_plot_shows_growth_only_above_round_off(tmp_path):
 
 
 def test_labels_carry_units_and_ticks_stay_apart():
-    assert label("axial_force") == "axial force N [N]"
+    assert label("axial_force") == "axial force [N]"
     assert label("contact_pressure") == "contact pressure [Pa]"
     low, high = 120.2, 120.8
     ticks = [tick_format(low, high) % v for v in np.linspace(low, high, 5)]
