@@ -16,12 +16,12 @@ from .beltpath import write_mesh
 from .build import build_model
 from .columns import markdown, text_table
 from .pictures import Painter
-from .plots import plot_results
+from .plots import NothingToPlot, plot_results
 from .progress import CaseProgress, on_terminal, terminal_progress
 from .render import render_results
 from .scene import load_scene, reference
 from .schema import Problems, SceneError
-from .study import StudyError, cases, parse_param, sweep
+from .study import TABLE, StudyError, cases, parse_param, sweep
 
 DESCRIPTION = """Axially moving belts with ANCF cable elements on scikit-fem.
 
@@ -221,13 +221,23 @@ def _results(path):
 
 
 def _plot(args):
-    written = plot_results(_results(args.dir))
+    try:
+        written = plot_results(_results(args.dir))
+    except NothingToPlot as err:
+        _error(str(err))
+        return 2
     print(f"{len(written)} pictures redone: {', '.join(p.name for p in written)}")
     return 0
 
 
 def _render(args):
-    written = render_results(_results(args.dir))
+    out = _results(args.dir)
+    if (out / TABLE).exists():
+        first = next((p for p in sorted(out.iterdir()) if (p / "summary.json").exists()), None)
+        raise OutputFolderError(f"{args.dir}: the folder of a study ({TABLE}); render one of "
+                                f"its cases{f', e.g. {first}' if first else ''}, or plot "
+                                "the study with skfem-belt plot")
+    written = render_results(out)
     if not written:
         _error(f"{args.dir}: nothing rendered (no field to show, or no OpenGL here)")
         return 1

@@ -4,12 +4,13 @@ Every axis says its quantity and SI unit (``columns.label``).  The figures are d
 ``matplotlib.figure.Figure`` with the Agg canvas, without pyplot: no screen is needed and the
 backend of a session that imports skfem-belt is left alone.
 """
+import csv
 import json
 from pathlib import Path
 
 import numpy as np
 
-from .columns import label, unit
+from .columns import SWEEP, find, label, unit
 
 # relative size below which a number is the solvers' round-off: a growth rate |Re lambda|
 # against |lambda|, the spread of a field against its values
@@ -34,11 +35,15 @@ def _figure(rows, width=7.0, row_height=2.2, titled_rows=False):
                         top=1.0 - TOP / height, hspace=gap / axes_height)
     axes = fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0]
     for ax in axes:
-        ax.grid(True, alpha=0.3)
-        # a narrow range gets the digits that tell its ticks apart (10.1202, 10.1204), not an
-        # offset ("1e-4+1.012e1") to be added in the head
-        ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 5), useOffset=False)
+        _style(ax)
     return fig, axes
+
+
+def _style(ax):
+    ax.grid(True, alpha=0.3)
+    # a narrow range gets the digits that tell its ticks apart (10.1202, 10.1204), not an
+    # offset ("1e-4+1.012e1") to be added in the head
+    ax.ticklabel_format(axis="y", style="sci", scilimits=(-3, 5), useOffset=False)
 
 
 def _save(fig, path):
@@ -160,8 +165,11 @@ def scene_pulleys(data):
 
 def plot_results(out_dir):
     """Redo the PNG plots of a result folder from its files (summary.json, profile.csv,
-    history.csv, modes.csv); returns the paths written."""
+    history.csv, modes.csv), or of a study's folder (sweep.csv: sweep.png, ``plot_study``);
+    returns the paths written."""
     out = Path(out_dir)
+    if (out / "sweep.csv").exists():
+        return [plot_study(out / "sweep.png", out / "sweep.csv")]
     summary = json.loads((out / "summary.json").read_text())
     return plot_files(out, summary.get("t") if summary.get("kind") == "dynamic" else None,
                       scene_pulleys(summary.get("scene", {})))
@@ -182,3 +190,92 @@ def plot_files(out, t=None, pulleys=()):
         plot_modes(out / "modes.png", read_csv(out / "modes.csv"))
         written.append(out / "modes.png")
     return written
+
+
+class NothingToPlot(ValueError):
+    """A result folder without anything to plot; the message names it."""
+
+
+def _number(text):
+    try:
+        return float(text)
+    except ValueError:
+        return np.nan
+
+
+def study_table(path):
+    """(parameters, {column: values as read}) of a study's sweep.csv: the parameters are the
+    columns between ``case`` and ``status``, as the sweep writes them."""
+    with open(path, newline="") as file:
+        reader = csv.reader(file)
+        names = next(reader)
+        rows = list(reader)
+    table = {name: [row[k] if k < len(row) else "" for row in rows]
+             for k, name in enumerate(names)}
+    return names[names.index("case") + 1:names.index("status")], table
+
+
+def _sweep_label(name):
+    column = find(name, SWEEP)
+    shown = column is not None and column.unit not in ("-", "as the key")
+    return f"{name} [{column.unit}]" if shown else name
+
+
+def plot_study(path, table_csv):
+    """Each result column of a study that varies from case to case (a number; failed cases
+    left out) against each swept parameter, the cases of equal other parameters joined by a
+    line; parameters that are not numbers are spaced evenly, labelled by their values."""
+    parameters, table = study_table(table_csv)
+    ok = np.array([status == "ok" for status in table["status"]])
+    results = []
+    for name, values in table.items():
+        if name in parameters or name in ("case", "status", "failure"):
+            continue
+        numbers = np.array([_number(v) for v in values])[ok]
+        finite = numbers[np.isfinite(numbers)]
+        if finite.size and np.ptp(finite) > 0.0:
+            results.append((name, np.array([_number(v) for v in values])))
+    if not results or not ok.any():
+        raise NothingToPlot(f"{table_csv}: no result that varies between the cases that ran")
+    fig = _grid(len(results), len(parameters))
+    axes = np.array(fig.axes).reshape(len(results), len(parameters))
+    for j, parameter in enumerate(parameters):
+        values = table[parameter]
+        numeric = np.array([_number(v) for v in values])
+        distinct = list(dict.fromkeys(values))
+        x = numeric if np.all(np.isfinite(numeric)) else np.array(
+            [distinct.index(v) for v in values], dtype=float)
+        others = [tuple(table[p][k] for p in parameters if p != parameter)
+                  for k in range(len(values))]
+        for i, (name, y) in enumerate(results):
+            ax = axes[i, j]
+            for group in dict.fromkeys(others):
+                members = [k for k in range(len(values)) if others[k] == group and ok[k]]
+                members.sort(key=lambda k: x[k])
+                ax.plot(x[members], y[members], "o-", ms=4,
+                        label=", ".join(group) if group else None)
+            if j == 0:
+                ax.set_ylabel(_sweep_label(name), fontsize="small")
+            if not np.all(np.isfinite(numeric)):
+                ax.set_xticks(range(len(distinct)), distinct, fontsize="small")
+        axes[-1, j].set_xlabel(_sweep_label(parameter))
+        if len(parameters) > 1:
+            axes[0, j].legend(fontsize="x-small",
+                              title=", ".join(p for p in parameters if p != parameter),
+                              title_fontsize="x-small")
+    _save(fig, path)
+    return path
+
+
+def _grid(rows, columns, width=3.6, row_height=1.9):
+    """A figure of rows x columns axes, each column sharing its x axis."""
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(width * columns + 0.6, row_height * rows + 0.8))
+    axes = fig.subplots(rows, columns, sharex="col", squeeze=False)
+    for ax in axes.ravel():
+        _style(ax)
+        ax.tick_params(labelsize="small")
+    fig.subplots_adjust(left=0.9 / (width * columns + 0.6), right=0.98, wspace=0.35,
+                        top=1.0 - 0.2 / (row_height * rows + 0.8),
+                        bottom=0.6 / (row_height * rows + 0.8))
+    return fig

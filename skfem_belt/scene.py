@@ -4,6 +4,7 @@
 as read with defaults filled in.  ``skfem-belt --help`` prints ``reference()``.
 """
 import copy
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -292,6 +293,7 @@ class Scene:
     def from_dict(cls, data, source=None, overrides=()):
         """``overrides``: (key, value) pairs set before the check (see ``overrides``)."""
         data = apply_overrides(copy.deepcopy(data), overrides)
+        _switch_kinds(data, overrides)
         return cls(resolve_files(check(data), source), source)
 
     @classmethod
@@ -303,6 +305,29 @@ class Scene:
 
     def get(self, table, default=None):
         return self.data.get(table, default)
+
+
+def _switch_kinds(data, overrides):
+    """A table's kind set from outside (``--set analysis.kind=stationary`` on a dynamic
+    scene) drops the keys the file gives for another kind that the new one does not use,
+    with a one-line note on stderr; keys the overrides set themselves are checked as usual."""
+    pairs = [(key.partition(".")[0], key.partition(".")[2], value) for key, value in overrides]
+    for name, leaf, value in pairs:
+        table, section = TABLES.get(name), data.get(name)
+        if table is None or not table.variants or leaf != table.variant_key \
+                or not isinstance(section, dict):
+            continue
+        allowed = table.allowed(section)
+        set_too = {key for other, key, _ in pairs if other == name}
+        other_kinds = {key for keys in table.variants.values() for key in keys}
+        dropped = [key for key in section
+                   if key not in allowed and key in other_kinds and key not in set_too]
+        for key in dropped:
+            del section[key]
+        if dropped:
+            shown = f'"{value}"' if isinstance(value, str) else value
+            print(f"note: {name}.{leaf} = {shown}: dropped {', '.join(dropped)} (not used by "
+                  f"this {leaf})", file=sys.stderr)
 
 
 def read_toml(path):

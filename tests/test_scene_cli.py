@@ -154,3 +154,20 @@ def test_solver_failure_keeps_last_state_and_exits_1(tmp_path, capsys):
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["converged"] is False and "error" in summary
     assert (tmp_path / "out" / "nodes.csv").exists()
+
+
+def test_switching_the_analysis_kind_drops_the_keys_of_the_old_kind(capsys):
+    """The paper's dynamic drive as a stationary analysis: its time-stepping keys are dropped
+    with one note; a key set alongside that the new kind does not use is still refused."""
+    from pathlib import Path
+    drive = Path(__file__).resolve().parents[1] / "examples" / "paper_belt_drive_ale.toml"
+    scene = Scene.from_file(drive, overrides=[("analysis.kind", "stationary")])
+    assert scene["analysis"]["kind"] == "stationary" and "t_end" not in scene["analysis"]
+    notes = capsys.readouterr().err.splitlines()
+    assert len(notes) == 1 and "analysis.kind" in notes[0] and "t_end" in notes[0]
+    assert main(["check", str(drive), "--set", "analysis.kind=stationary",
+                 "--set", "analysis.dt=0.1"]) == 2
+    assert "analysis.dt = 0.1: unknown key" in capsys.readouterr().err
+    with pytest.raises(SceneError, match="analysis.t_end = 1: unknown key"):
+        Scene.from_dict({**Scene.from_file(drive).data, "analysis": {"kind": "static",
+                                                                     "t_end": 1}})

@@ -53,6 +53,14 @@ def test_local_sweep_2x2_through_the_command_line(tmp_path):
     assert [r["belt.EI"] for r in rows] == ["1.0", "2.0", "1.0", "2.0"]
     for row in rows:
         assert (out / row["case"] / "summary.json").exists()
+        assert int(row["warnings"]) == (row["first_warning"] != "")
+    # the study's folder: plot draws the study, render names a case to render instead
+    plotted = cli("plot", out)
+    assert plotted.returncode == 0, plotted.stderr
+    assert (out / "sweep.png").stat().st_size > 10_000
+    rendered = cli("render", out)
+    assert rendered.returncode == 2 and len(rendered.stderr.splitlines()) == 1, rendered.stderr
+    assert rows[0]["case"] in rendered.stderr
 
 
 def test_a_failed_case_has_its_reason_and_the_others_run(tmp_path):
