@@ -34,8 +34,8 @@ column and value (name, SI unit, meaning, sign; also docs/columns.md).  The scen
 """
 
 SET_HELP = ("override a scene value, as TOML (repeatable): contact.mu=0.5, analysis.t_end=2, "
-            "analysis.scheme=hht; arrays of tables by name or index: pulley.driven.radius=0.1, "
-            "pulley[1].radius=0.1")
+            "analysis.scheme=hht; arrays of tables by name or index: pulley.driven.inertia=0.5, "
+            "pulley[1].inertia=0.5; a new analysis.kind drops the keys of the old one")
 EXAMPLES = {
     "run": "examples:\n  skfem-belt run examples/paper_belt_drive_ale.toml --out out/ale "
            "--set contact.mu=0.5 --set analysis.t_end=2\n"
