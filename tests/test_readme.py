@@ -38,7 +38,7 @@ def test_the_readme_shows_the_commands_of_a_tour():
     assert {"run", "check", "sweep", "plot", "render", "columns"} <= verbs
 
 
-@pytest.mark.slow           # ten commands, some 40-90 s in all
+@pytest.mark.slow           # every command of the README, a study among them
 def test_every_command_of_the_readme_runs(tmp_path):
     for command in readme_commands():
         done = subprocess.run(runnable(command), cwd=tmp_path, capture_output=True, text=True,
