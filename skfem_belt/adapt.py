@@ -264,7 +264,8 @@ def adapt(scene, model, problem, out=None, progress=None):
     ``problem`` is what the analysis solves: ``problem.solve(model, start)`` returns
     (solution, failure message or None) from ``start`` (None on the first level),
     ``problem.state(model, solution)`` its (q_full, v_full), and ``problem.start(old, new,
-    solution)`` the start on a new model (see ``transfer``).  New models are built like
+    solution)`` the start on a new model (see ``transfer``), ``problem.iterations(solution)``
+    its Newton iterations.  New models are built like
     ``model`` (``model_on_nodes``).  Returns an ``Adapted``; a level that fails to solve ends
     the loop with its failure in ``warning`` and the previous level's model and solution kept.
     """
@@ -285,6 +286,7 @@ def adapt(scene, model, problem, out=None, progress=None):
         est = estimate(model, q_full)
         row = {"level": level, "elements": model.mesh.n_elements, "estimate": est.relative,
                "largest_indicator": est.largest, "axial_force_max": est.scale,
+               "newton_iterations": problem.iterations(solution),
                "wall_time_s": time.perf_counter() - clock}
         if est.pressure is not None:
             row["pressure_indicator_max"] = float(est.pressure.max())

@@ -162,8 +162,12 @@ def _run(args):
         if painter is not None:
             painter.close()
     summary = result.summary
+    levels = summary.get("adapt", {}).get("levels", [])
+    adapting = (f"; the mesh adaptation's {len(levels)} levels: "
+                f"{sum(level['newton_iterations'] for level in levels)}" if levels else "")
     print(f"{summary['kind']} analysis converged in {summary['wall_time_s']:.3g} s "
-          f"({summary['newton_iterations']} Newton iterations); results in {result.out}")
+          f"({summary['newton_iterations']} Newton iterations{adapting}); results in "
+          f"{result.out}")
     return 0
 
 

@@ -160,8 +160,8 @@ COLUMNS = (
       "stationary state", "", (SUMMARY, SWEEP)),
     C("initial_state", "-", "the state file the run started from", "", (SUMMARY, SWEEP)),
     C("resumed_at_t", "s", "time a resumed run continued from", "", (SUMMARY, SWEEP)),
-    C("adapt", "-", "the mesh adaptation: tolerance, levels (elements, estimate, ...), "
-      "final elements and estimate", "", (SUMMARY,)),
+    C("adapt", "-", "the mesh adaptation: tolerance, levels (elements, estimate, "
+      "newton_iterations, ...), final elements and estimate", "", (SUMMARY,)),
     C("load_factor", "-", "load factor reached (1: the full load)", "", (SUMMARY, SWEEP)),
     C("load_steps", "-", "load steps taken", "", (SUMMARY, SWEEP)),
     C("continuation", "-", "how the load path was continued past a limit point", "",

@@ -179,6 +179,9 @@ ANALYSIS = Table("analysis", "what to compute", _NEWTON, variants={
         "gamma": Key("number", "Newmark gamma", default=0.5, minimum=0.5, maximum=1.0),
         "output_every": Key("integer", "write a .vtu frame every N steps", default=10,
                             minimum=1),
+        "output_interval": Key("number", "write a .vtu frame at every multiple of this time "
+                               "instead (the steps land on them)", unit="s", minimum=0.0,
+                               exclusive=True),
         "history_every": Key("integer", "write a history.csv row every N steps", default=1,
                              minimum=1),
         "initial": Key("string", "initial state: at rest in the reference configuration, the "

@@ -14,8 +14,9 @@ FILE_KEYS = (("mesh", "file"), ("analysis", "initial_state"))
 
 
 def search_folders(source=None):
+    """The folders in order, each once (a scene in the working directory names it once)."""
     folders = [Path(source).resolve().parent] if source is not None else []
-    return folders + [Path.cwd(), SHIPPED_MESHES]
+    return list(dict.fromkeys(folders + [Path.cwd().resolve(), SHIPPED_MESHES]))
 
 
 def find_file(name, where, source=None):

@@ -25,6 +25,7 @@ from test_verification_statics import EI, L, NodalLoad, cantilever, solve_static
     tip_moment_solution
 
 DRIVE = Path(__file__).resolve().parent.parent / "examples" / "paper_belt_drive_ale.toml"
+CANTILEVER = DRIVE.with_name("cantilever_tip_load.toml")
 REFERENCE_MESH = {"contact_size": 0.00125, "span_size": 0.00625}       # 630 elements
 LOAD_TORQUE = 3.0                                                     # N m on the driven pulley
 
@@ -372,6 +373,23 @@ def test_static_cantilever_adapts_and_keeps_its_load_nodes(tmp_path):
     true = np.max(np.abs(result.model.fields(result.q, x)["axial_force"]
                          - tip_load_axial_force(k, x)))
     assert true == pytest.approx(info["levels"][-1]["largest_indicator"], rel=0.05)
+    # every level's solve counted; the final state is the last level's
+    assert all(level["newton_iterations"] > 0 for level in info["levels"])
+    assert info["levels"][-1]["newton_iterations"] == result.summary["newton_iterations"]
+
+
+def test_the_final_line_counts_the_iterations_of_every_level(tmp_path, capsys):
+    from skfem_belt.cli import main
+    scene = tmp_path / "cantilever.toml"
+    scene.write_text(CANTILEVER.read_text().replace(
+        "elements = 32", "elements = 8\nadapt = { tolerance = 0.3, max_elements = 400 }"))
+    assert main(["run", str(scene), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    levels = summary["adapt"]["levels"]
+    assert len(levels) > 1
+    assert (f"the mesh adaptation's {len(levels)} levels: "
+            f"{sum(level['newton_iterations'] for level in levels)}") in line, line
 
 
 def test_resumed_dynamic_run_continues_on_the_adapted_mesh(tmp_path):

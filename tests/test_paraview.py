@@ -152,3 +152,14 @@ def test_a_stopped_run_does_not_append_its_start_after_later_frames(tmp_path, dr
     assert recorder.series.times == [0.0, 0.15]
     assert [float(e.get("timestep")) for e in datasets(tmp_path / "belt.pvd")] == \
         [0.0, 0.0, 0.15, 0.15]
+
+
+def test_frames_at_the_multiples_of_the_output_interval(tmp_path):
+    """The steps land on the frame times even where the step control cuts steps (the belt
+    lands on the driver at 0.0075 s), as the PVD reader sees them."""
+    scene = sb.Scene.from_file(DRIVE, overrides=[("analysis.t_end", 0.03),
+                                                 ("analysis.output_interval", 0.01)])
+    result = sb.run(scene, out=tmp_path)
+    reader = pv.PVDReader(tmp_path / "belt.pvd")
+    assert reader.time_values == pytest.approx([0.0, 0.01, 0.02, 0.03], rel=1e-12, abs=1e-15)
+    assert result.summary["stats"]["rejected_steps"] > 0      # cut steps did not shift them

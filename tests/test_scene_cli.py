@@ -171,3 +171,13 @@ def test_switching_the_analysis_kind_drops_the_keys_of_the_old_kind(capsys):
     with pytest.raises(SceneError, match="analysis.t_end = 1: unknown key"):
         Scene.from_dict({**Scene.from_file(drive).data, "analysis": {"kind": "static",
                                                                      "t_end": 1}})
+
+
+def test_a_missing_file_names_each_folder_looked_in_once(tmp_path, monkeypatch, capsys):
+    scene = tmp_path / "scene.toml"
+    scene.write_text(GOOD.replace("[mesh]\nelements = 4", '[mesh]\nfile = "nope.vtu"'))
+    monkeypatch.chdir(tmp_path)                 # the scene's folder is the working directory
+    assert main(["check", "scene.toml"]) == 2
+    line = capsys.readouterr().err.strip()
+    looked = line.split("looked in ")[1].rstrip(")").split(", ")
+    assert len(looked) == len(set(looked)) == 2 and str(tmp_path.resolve()) in looked, line

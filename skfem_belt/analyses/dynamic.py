@@ -118,12 +118,15 @@ def _resumed_mesh_model(scene, model, out):
 
 class Recorder:
     """Keeps the history (a ``HistoryObserver``, written row by row to history.csv) every
-    ``history_every`` steps and writes a .vtu frame (in a .pvd series) every N steps."""
+    ``history_every`` steps and writes a .vtu frame (in a .pvd series) every ``output_every``
+    steps, or at the multiples of ``output_interval`` (``frame_times``: where the steps must
+    land)."""
 
     def __init__(self, out, scene, model):
         self.out, self.model = out, model
         self.offset = 0                 # steps taken before a resumed run started
         self.every = scene["analysis"]["output_every"]
+        self.interval = scene["analysis"].get("output_interval")
         self.history_every = scene["analysis"]["history_every"]
         self.points = scene["output"]["vtu_points_per_element"]
         self.probes = [(p["name"], self.probe_x(p, model), p["quantities"])
@@ -166,11 +169,24 @@ class Recorder:
             row.update({f"{name}.{qty}": f[qty][0] for qty in quantities})
         return row
 
+    def frame_times(self, t_end):
+        """The times [s] the steps land on for the frames (none without an interval)."""
+        if self.interval is None:
+            return ()
+        return self.interval * np.arange(1, int(np.floor(t_end / self.interval * (1 + 1e-12)))
+                                         + 1)
+
+    def _frame_due(self, step, index):
+        if self.interval is None:
+            return index % self.every == 0
+        multiple = step.t / self.interval
+        return abs(multiple - round(multiple)) <= 1e-9 * max(1.0, multiple)
+
     def __call__(self, step):
         self.steps = index = self.offset + step.index
         self.iterations += step.iterations
         self.time_error_max = max(self.time_error_max, step.time_error)
-        self._record(step, index % self.history_every == 0, index % self.every == 0)
+        self._record(step, index % self.history_every == 0, self._frame_due(step, index))
 
     def finish(self, step):
         """The last state goes into history.csv and the .pvd series if it is not there yet."""
@@ -310,7 +326,9 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
             if last.t < analysis["t_end"]:
                 last = integrate(model, last.q, last.v, last.t, analysis["t_end"], scheme,
                                  control, settings, observer=observe, a0=last.a,
-                                 stops=model.breakpoints(), progress=progress, stats=stats,
+                                 stops=model.breakpoints(),
+                                 save_at=recorder.frame_times(analysis["t_end"]),
+                                 progress=progress, stats=stats,
                                  active0=last.active, control_state=last.control)
     except _Stopped as stopped:
         last, interrupted = stopped.step, True

@@ -143,6 +143,10 @@ class StaticProblem:
     def state(model, path):
         return model.expand(path.final, path.load[-1]), None
 
+    @staticmethod
+    def iterations(path):
+        return path.newton_iterations
+
     def start(self, old, new, path):
         return transfer(old, new, self.state(old, path)[0])[new.free]
 

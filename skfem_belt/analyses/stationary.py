@@ -342,6 +342,10 @@ class StationaryProblem:
         q, v = model.split_stationary(solution[0])
         return model.expand(q), model.expand_rate(v)
 
+    @staticmethod
+    def iterations(solution):
+        return solution[1]["newton_iterations"]
+
     def start(self, old, new, solution):
         q_full, v_full = (transfer(old, new, f) for f in self.state(old, solution))
         z = q_full[new.free]
