@@ -29,7 +29,11 @@ class TerminalProgress:
 
     def time_step(self, step, t_end):
         if self.bar is None:
+            # time left from the mean rate since the bar started (smoothing=0): steps cost
+            # several times more where the contact changes than between, and a recent rate
+            # made the estimate jump back and forth
             self.bar = tqdm(total=t_end, initial=step.t - step.h, file=self.stream,
+                            smoothing=0.0,
                             bar_format="t = {n:.4g} of {total:.4g} s |{bar}| {elapsed} "
                                        "elapsed, {remaining} left{postfix}")
         self.bar.set_postfix_str(f"step {step.index}, {step.iterations} Newton iterations, "
