@@ -1,8 +1,8 @@
 """The pictures of a dynamic run (omega.png, profile.png, belt.png), drawn by a helper process
 that imports the plotting libraries while the run computes.
 
-Importing matplotlib and pyvista takes about 0.8 s of the paper drive's 9 s command, and its
-time loop keeps one core busy.  So ``skfem-belt run`` of a dynamic scene starts a
+Importing matplotlib takes a good part of a second of the paper drive's command, and its time
+loop keeps one core busy.  So ``skfem-belt run`` of a dynamic scene starts a
 helper process first (``Painter.with_helper``), which imports them on the other core, warms
 them up and waits; once the run has written its files, the helper draws from them, as
 ``skfem-belt plot`` would.  A run from Python (``skfem_belt.run``, a study's many scenes in
@@ -17,18 +17,19 @@ import json
 import subprocess
 import sys
 
+import numpy as np
+
 DRAWING_TIME = 120.0    # s: a helper that has not drawn by then is killed (and the run draws)
-LIBRARIES = ("matplotlib.figure", "matplotlib.backends.backend_agg", "pyvista",
-             "skfem_belt.plots", "skfem_belt.render")
+LIBRARIES = ("matplotlib.figure", "matplotlib.backends.backend_agg",
+             "matplotlib.collections", "meshio", "skfem_belt.plots")
 
 
 def draw(out, t, pulleys):
     """The plots of the run's files in folder ``out`` (``plots.plot_files``: profile.png at
-    time t, omega.png of the ``pulleys``, (name, centre) pairs) and belt.png (pyvista)."""
-    from .plots import plot_files
-    from .render import render_run_picture
+    time t, omega.png of the ``pulleys``, (name, centre) pairs) and belt.png."""
+    from .plots import belt_picture, plot_files
     plot_files(out, t, pulleys)
-    render_run_picture(out, [name for name, _ in pulleys])
+    belt_picture(out, [name for name, _ in pulleys])
 
 
 class Painter:
@@ -74,30 +75,26 @@ class Painter:
 
 
 def _warm_up():
-    """What the first picture of a process costs beyond the imports (fonts, the off-screen
-    OpenGL context): paid while the run computes."""
+    """What the first picture of a process costs beyond the imports (fonts, the colour
+    bar's first draw): paid while the run computes."""
     import io
 
-    import pyvista
+    from matplotlib.collections import LineCollection
     from matplotlib.figure import Figure
     figure = Figure(figsize=(2, 2))
     axes = figure.subplots()
-    axes.plot([0.0, 1.0])
+    lines = LineCollection([[(0.0, 0.0), (1.0, 1.0)]], cmap="viridis")
+    lines.set_array(np.array([0.5]))
+    axes.add_collection(lines)
+    figure.colorbar(lines, ax=axes, label="N")
     axes.set_xlabel("x [m]")
     figure.savefig(io.BytesIO(), format="png")
-    plotter = pyvista.Plotter(off_screen=True, window_size=(32, 32))
-    plotter.add_mesh(pyvista.Sphere())
-    plotter.screenshot(None)
-    plotter.close()
 
 
 def _helper():
     for name in LIBRARIES:
         __import__(name)
-    try:
-        _warm_up()
-    except Exception:                    # no OpenGL here: belt.png is skipped when drawn too
-        pass
+    _warm_up()
     text = sys.stdin.read()
     if not text:                          # the run ended without pictures
         return 0

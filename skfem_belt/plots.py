@@ -157,6 +157,56 @@ def plot_profile(path, profile, t=None, pulleys=()):
     _save(fig, path)
 
 
+def plot_belt(path, belt, pulleys=None, t=None, names=(), scalars="axial_force"):
+    """The belt's centreline coloured by ``scalars`` and the pulleys (rims, spokes, names)
+    in the plane, axes in m at equal scale; ``belt``, ``pulleys``: meshio meshes as written
+    (belt.vtu, pulleys.vtu).  False (nothing written) if the field has no finite value."""
+    from matplotlib.collections import LineCollection
+    values = np.asarray(belt.point_data[scalars], dtype=float)
+    limits = display_range(values)
+    if limits is None:
+        return False
+    from matplotlib.figure import Figure
+    fig = Figure(figsize=(8.0, 4.8))
+    ax = fig.add_axes((0.1, 0.11, 0.7, 0.8))          # the rest: the colour bar and its label
+    ax.grid(True, alpha=0.3)
+    cells = belt.cells[0].data
+    lines = LineCollection(belt.points[cells, :2], cmap="viridis", linewidths=3,
+                           capstyle="round")
+    lines.set_array(values[cells].mean(axis=1))
+    lines.set_clim(*limits)
+    ax.add_collection(lines)
+    fig.colorbar(lines, cax=fig.add_axes((0.84, 0.11, 0.025, 0.8)), label=label(scalars))
+    if pulleys is not None:
+        index = np.asarray(pulleys.point_data["pulley"]).astype(int)
+        ax.add_collection(LineCollection(pulleys.points[pulleys.cells[0].data, :2],
+                                         colors="dimgray", linewidths=1.2))
+        for k in np.unique(index):
+            centre = pulleys.points[index == k][:-2, :2].mean(axis=0)   # the rim's points
+            ax.annotate(names[k] if k < len(names) else f"pulley {k}", centre, ha="center",
+                        va="bottom", xytext=(0, 4), textcoords="offset points",
+                        fontsize="small")
+    ax.autoscale_view()
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if t is not None:
+        ax.set_title(f"t = {t:.4g} s", fontsize="medium")
+    _save(fig, path)
+    return True
+
+
+def belt_picture(out, names=()):
+    """belt.png of a result folder's belt.vtu (and pulleys.vtu), read with meshio."""
+    import meshio
+    out = Path(out)
+    belt = meshio.read(out / "belt.vtu")
+    pulleys = meshio.read(out / "pulleys.vtu") if (out / "pulleys.vtu").exists() else None
+    time = belt.field_data.get("TimeValue")
+    return plot_belt(out / "belt.png", belt, pulleys,
+                     None if time is None else float(np.ravel(time)[0]), names)
+
+
 def scene_pulleys(data):
     """(name, final centre) of the pulleys of scene data (``Scene.data``)."""
     return [(p["name"], np.add(p["center"], p.get("shift", (0.0, 0.0))))

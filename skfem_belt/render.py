@@ -118,9 +118,28 @@ def _plotter(size, datasets):
     plotter.camera.focal_point = (centre[0] + 0.1 * extent[0], centre[1], 0.0)
     plotter.camera.position = (centre[0] + 0.1 * extent[0], centre[1], 1.0)
     plotter.camera.up = (0.0, 1.0, 0.0)
-    # parallel scale: half the visible height, with a margin for the names and the time
+    # parallel scale: half the visible height, with a margin for the names, the time and
+    # the length scale
     plotter.camera.parallel_scale = 0.6 * max(extent[1], extent[0] * size[1] / (0.8 * size[0]))
+    add_length_scale(plotter, low, high)
     return plotter
+
+
+def scale_length(width):
+    """A round length (1, 2 or 5 times a power of ten) [m] of about a quarter of ``width``."""
+    quarter = width / 4.0
+    power = 10.0 ** np.floor(np.log10(quarter))
+    return power * max(m for m in (1.0, 2.0, 5.0) if m * power <= quarter)
+
+
+def add_length_scale(plotter, low, high):
+    """A ruler of ``scale_length`` below the lower left corner of the box (low, high) [m]:
+    the stills' length scale (the view looks straight down, so lengths are true)."""
+    length = scale_length(high[0] - low[0])
+    y = low[1] - 0.08 * (high[1] - low[1])
+    plotter.add_ruler((low[0], y, 0.0), (low[0] + length, y, 0.0), title=f"{length:g} m",
+                      number_labels=2, label_format="%g", font_size_factor=0.8,
+                      label_color="black", tick_color="black")
 
 
 def render_still(path, belt, pulleys, scalars, time=None, names=(), size=SIZE):
@@ -170,12 +189,3 @@ def render_results(out_dir, size=SIZE):
         written.append(target / "belt.gif")
     return written
 
-
-def render_run_picture(out_dir, names=(), scalars=ANIMATED_FIELD):
-    """belt.png of a run's final state.  False where rendering fails (no OpenGL on the
-    machine): a finished run is not failed for want of a picture."""
-    try:
-        belt, pulleys, time = read_state(out_dir)
-        return render_still(Path(out_dir) / "belt.png", belt, pulleys, scalars, time, names)
-    except Exception:                    # VTK's failures without OpenGL have no common type
-        return False

@@ -20,7 +20,7 @@ from skfem_belt.plots import (_wraps, display_range, plot_results, read_csv, sce
 
 PIL = pytest.importorskip("PIL.Image")
 pytest.importorskip("pyvista")
-from skfem_belt.render import SIZE, render_results, tick_format  # noqa: E402
+from skfem_belt.render import render_results, tick_format  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = (480, 300)
@@ -44,7 +44,21 @@ def drive(tmp_path_factory):
 def test_a_run_writes_its_pictures(drive):
     for name in ("profile.png", "omega.png", "belt.png"):
         assert not_blank(drive / name), name
-    assert PIL.open(drive / "belt.png").size == SIZE
+
+
+def test_the_run_draws_belt_png_in_metres_without_pyvista(drive, tmp_path):
+    """belt.png is a matplotlib figure (axes x, y in m at equal scale, the colour bar's
+    quantity and unit): drawing a run's pictures loads no VTK."""
+    folder = tmp_path / "run"
+    shutil.copytree(drive, folder, ignore=shutil.ignore_patterns("*.png"))
+    code = ("import sys; from skfem_belt.pictures import draw; "
+            f"draw({str(folder)!r}, 0.1, [('driver', (0.0, 0.0))]); "
+            "print('pyvista' in sys.modules, 'vtkmodules' in sys.modules)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["False", "False"]
+    assert not_blank(folder / "belt.png")
 
 
 PICTURES = ("profile.png", "omega.png", "belt.png")
@@ -157,3 +171,10 @@ def test_import_loads_no_plotting_or_mesh_io():
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             check=True).stdout.split()
     assert loaded == []
+
+
+def test_the_stills_length_scale_is_a_round_quarter_of_the_width():
+    from skfem_belt.render import scale_length
+    for width, length in ((0.53, 0.1), (1.0, 0.2), (3.0, 0.5), (0.04, 0.01), (400.0, 100.0)):
+        assert scale_length(width) == pytest.approx(length, rel=1e-12)
+        assert width / 10 < scale_length(width) <= width / 4
