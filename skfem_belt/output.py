@@ -6,9 +6,9 @@ ParaView output.  A state is written as two parts, each a .vtu of line cells: ``
 deformed centreline, ``vtu_points_per_element`` points per element) and, if the model has
 pulleys, ``pulleys`` (each pulley's rim and one spoke at its rotation angle, so that the
 rotation, and slip against the belt, shows).  ``belt.vtu`` / ``pulleys.vtu`` hold the final
-state; a dynamic run's ``belt.pvd`` names ``frames/belt_NNNNN.vtu`` (part 0) and
-``frames/pulleys_NNNNN.vtu`` (part 1) at strictly increasing times: ParaView opens it as a
-multiblock with one block per part, named after them.  The point data, their SI units
+state; a dynamic run's ``belt.pvd`` names, at strictly increasing times, a multiblock
+``frames/frame_NNNNN.vtm`` of ``frames/belt_NNNNN.vtu`` and ``frames/pulleys_NNNNN.vtu``,
+its blocks named after the parts.  The point data, their SI units
 and meanings: ``columns.COLUMNS`` (files belt.vtu and pulleys.vtu).
 
 ParaView does not show units, so each array also carries its unit as VTK's ``UNITS_LABEL``
@@ -206,14 +206,29 @@ def write_parts(directory, parts, t=None, suffix=""):
     return files
 
 
+def write_vtm(path, files):
+    """A VTK multiblock (.vtm) of the .vtu ``files`` {part name: path}, each block named after
+    its part (relative file names: the .vtm moves with them)."""
+    rows = "\n".join(f'    <DataSet index="{k}" name={quoteattr(name)} '
+                      f'file={quoteattr(os.path.relpath(file, Path(path).parent))}/>'
+                      for k, (name, file) in enumerate(files.items()))
+    with atomic(path) as temporary:
+        temporary.write_text('<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" '
+                             f'version="1.0">\n  <vtkMultiBlockDataSet>\n{rows}\n'
+                             "  </vtkMultiBlockDataSet>\n</VTKFile>\n")
+
+
 class PvdSeries:
-    """A ParaView collection (.pvd): at each time one .vtu per part (belt, pulleys), as blocks
-    of a multiblock; rewritten (atomically) after every frame, so that it always opens."""
+    """A ParaView collection (.pvd) of one named multiblock (.vtm) per time, whose blocks are
+    the parts (belt, pulleys): readers show the parts by name (ParaView, and pyvista's
+    ``PVDReader``, which ignores the names of a .pvd's own datasets, one level down:
+    ``reader.read()[0]["belt"]``).  Rewritten (atomically) after every frame, so that it
+    always opens."""
 
     def __init__(self, path):
         self.path = Path(path)
         self.times = []
-        self.datasets = []                   # (time, part name, file relative to the .pvd)
+        self.datasets = []                   # (time, .vtm file relative to the .pvd)
 
     @classmethod
     def resume(cls, path, until):
@@ -222,25 +237,24 @@ class PvdSeries:
         for element in ElementTree.parse(series.path).getroot().iter("DataSet"):
             time = float(element.get("timestep"))
             if time <= until:
-                series.datasets.append((time, element.get("name", "belt"), element.get("file")))
-        series.times = sorted({time for time, _, _ in series.datasets})
+                series.datasets.append((time, element.get("file")))
+        series.times = [time for time, _ in series.datasets]
         return series
 
     def add(self, time, files):
-        """Files {part name: .vtu path} of the state at ``time`` [s], after every earlier one."""
+        """Files {part name: .vtu path} of the state at ``time`` [s], after every earlier one:
+        their .vtm is written beside the first."""
         time = float(time)
         if self.times and not time > self.times[-1]:
             raise ValueError(f"a frame at t = {time!r} s after t = {self.times[-1]!r} s: the "
                              "times of a series must increase")
+        first = Path(next(iter(files.values())))
+        frame = first.with_name(f"frame_{len(self.times):05d}.vtm")
+        write_vtm(frame, files)
         self.times.append(time)
-        self.datasets += [(time, name, Path(os.path.relpath(file, self.path.parent)).as_posix())
-                          for name, file in files.items()]
-        parts = {}                           # part number by name, in order of appearance
-        for _, name, _ in self.datasets:
-            parts.setdefault(name, len(parts))
-        rows = "\n".join(f'    <DataSet timestep="{t!r}" part="{parts[name]}" '
-                         f'name={quoteattr(name)} file={quoteattr(file)}/>'
-                         for t, name, file in self.datasets)
+        self.datasets.append((time, Path(os.path.relpath(frame, self.path.parent)).as_posix()))
+        rows = "\n".join(f'    <DataSet timestep="{t!r}" part="0" file={quoteattr(file)}/>'
+                         for t, file in self.datasets)
         with atomic(self.path) as temporary:
             temporary.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" '
                                  'version="0.1">\n'

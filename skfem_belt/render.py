@@ -31,13 +31,6 @@ def _pyvista():
     return pyvista
 
 
-def _parts(blocks):
-    """(belt, pulleys or None) of datasets read from the files: the pulleys carry ``pulley``."""
-    belt = next(b for b in blocks if "pulley" not in b.point_data)
-    pulleys = next((b for b in blocks if "pulley" in b.point_data), None)
-    return belt, pulleys
-
-
 def read_state(out_dir):
     """(belt, pulleys or None, time [s] or None) of a folder's belt.vtu / pulleys.vtu."""
     pv = _pyvista()
@@ -54,7 +47,9 @@ def read_series(out_dir):
     frames = []
     for time in reader.time_values:
         reader.set_active_time_value(time)
-        frames.append((time, *_parts(list(reader.read()))))
+        frame = reader.read()[0]                # the frame's multiblock, blocks by part
+        frames.append((time, frame["belt"],
+                       frame["pulleys"] if "pulleys" in frame.keys() else None))
     return frames
 
 

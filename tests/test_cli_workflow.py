@@ -174,7 +174,8 @@ def test_ctrl_c_stops_cleanly_and_resume_gives_the_uninterrupted_result(tmp_path
     assert series.time_values[-1] <= summary["t"] + 1e-12
     for t in series.time_values:
         series.set_active_time_value(t)
-        assert all(block.n_points > 0 for block in series.read())   # belt, pulleys
+        (frame,) = series.read()
+        assert all(frame[part].n_points > 0 for part in ("belt", "pulleys"))
 
     resumed = cli("run", DRIVE, "--out", out, "--resume", *args)
     assert resumed.returncode == 0, resumed.stderr

@@ -52,11 +52,10 @@ def units(dataset):
 def test_every_frame_opens_in_the_pvd_reader_and_in_meshio(drive):
     out = drive.out
     elements = datasets(out / "belt.pvd")
-    # every file named by the .pvd, relative to it, exists: the belt and the pulleys each time
-    assert {e.get("name") for e in elements} == {"belt", "pulleys"}
+    # every file named by the .pvd, relative to it, exists: a multiblock each time
     for e in elements:
         assert (out / e.get("file")).is_file(), e.get("file")
-    times_in_order = [float(e.get("timestep")) for e in elements if e.get("name") == "belt"]
+    times_in_order = [float(e.get("timestep")) for e in elements]
     assert times_in_order[0] == 0.0 and times_in_order[-1] == pytest.approx(0.1)
     assert np.all(np.diff(times_in_order) > 0.0)               # strictly, in file order
     reader = pv.PVDReader(out / "belt.pvd")
@@ -64,7 +63,9 @@ def test_every_frame_opens_in_the_pvd_reader_and_in_meshio(drive):
     angles = []
     for time in reader.time_values:
         reader.set_active_time_value(time)
-        belt, pulleys = reader.read()
+        (frame,) = reader.read()
+        assert frame.keys() == ["belt", "pulleys"]             # the blocks by name
+        belt, pulleys = frame["belt"], frame["pulleys"]
         assert set(BELT_FIELDS) <= set(belt.point_data.keys())
         assert set(pulleys.point_data.keys()) == set(PULLEY_FIELDS)
         assert belt.field_data["TimeValue"][0] == time
@@ -74,7 +75,7 @@ def test_every_frame_opens_in_the_pvd_reader_and_in_meshio(drive):
         mesh = meshio.read(path)
         assert mesh.points.shape[1] == 3 and len(mesh.cells[0].data) > 0
         assert "TimeValue" in mesh.field_data
-    assert len(list((out / "frames").glob("*.vtu"))) == len(elements)
+    assert len(list((out / "frames").glob("*.vtu"))) == 2 * len(elements)      # belt, pulleys
     # the driver turns once the spin-up has started at 0.05 s
     assert angles[0] == 0.0 and angles[-1] > 0.0
 
@@ -132,6 +133,8 @@ def test_a_series_never_goes_back_in_time(tmp_path):
         series.add(0.0, {"belt": tmp_path / "late.vtu"})
     resumed = PvdSeries.resume(tmp_path / "s.pvd", until=0.05)
     assert resumed.times == [0.0] and len(resumed.datasets) == 1
+    resumed.add(0.1, {"belt": tmp_path / "belt_again.vtu"})
+    assert [float(e.get("timestep")) for e in datasets(tmp_path / "s.pvd")] == [0.0, 0.1]
 
 
 def test_a_stopped_run_does_not_append_its_start_after_later_frames(tmp_path, drive):
@@ -150,8 +153,7 @@ def test_a_stopped_run_does_not_append_its_start_after_later_frames(tmp_path, dr
     recorder.finish(step(0.0, 0))
     recorder.close()
     assert recorder.series.times == [0.0, 0.15]
-    assert [float(e.get("timestep")) for e in datasets(tmp_path / "belt.pvd")] == \
-        [0.0, 0.0, 0.15, 0.15]
+    assert [float(e.get("timestep")) for e in datasets(tmp_path / "belt.pvd")] == [0.0, 0.15]
 
 
 def test_frames_at_the_multiples_of_the_output_interval(tmp_path):

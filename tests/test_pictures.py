@@ -121,7 +121,7 @@ def test_render_writes_stills_and_an_animation_from_the_files(drive):
         assert not_blank(path), path.name
     gif = PIL.open(drive / "render" / "belt.gif")
     frames = sum(1 for line in (drive / "belt.pvd").read_text().splitlines()
-                 if 'name="belt"' in line)
+                 if "<DataSet " in line)
     assert gif.n_frames == frames >= 3
 
 
