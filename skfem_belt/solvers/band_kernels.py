@@ -70,15 +70,17 @@ def schur_complement(D, C, Z, columns):
             if abs(Z[i, j]) < tiny:
                 Z[i, j] = 0.0
     S = D.copy()
-    summed = np.abs(D)
+    largest = 0.0                       # a running max: an array's .max() compiles for seconds
     for i in range(C.shape[0]):
-        for k in range(columns.size):
-            c = C[i, k]
-            if c != 0.0:
-                for j in range(Z.shape[1]):
+        for j in range(Z.shape[1]):
+            summed = abs(D[i, j])
+            for k in range(columns.size):
+                c = C[i, k]
+                if c != 0.0:
                     S[i, j] -= c * Z[columns[k], j]
-                    summed[i, j] += abs(c * Z[columns[k], j])
-    return S, summed.max()
+                    summed += abs(c * Z[columns[k], j])
+            largest = max(largest, summed)
+    return S, largest
 
 
 @njit(cache=True)
