@@ -70,7 +70,7 @@ def schur_complement(D, C, Z, columns):
             if abs(Z[i, j]) < tiny:
                 Z[i, j] = 0.0
     S = D.copy()
-    largest = 0.0                       # a running max: an array's .max() compiles for seconds
+    largest = 0.0                       # a running max: no array max for numba to compile
     for i in range(C.shape[0]):
         for j in range(Z.shape[1]):
             summed = abs(D[i, j])
