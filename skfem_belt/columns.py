@@ -169,6 +169,10 @@ COLUMNS = (
     C("stability", "-", "lowest eigenvalues along the load path and the critical load "
       "factor", "", (SUMMARY,)),
     C("v0_target", "m/s", "the transport speed prescribed", "", (SUMMARY, SWEEP)),
+    C("v0_prescribed", "m/s", "the scene's transport speed, where v0 is the drift-free one "
+      "the stationary analysis found", "", (SUMMARY, SWEEP)),
+    C("speed_factor", "-", "the fraction of the prescribed speeds (v0, the driven pulleys' "
+      "omega) the stationary state is at (1: all of them)", "", (SUMMARY, SWEEP)),
     C("written_state", "-", "which state the files hold when the continuation stopped", "",
       (SUMMARY, SWEEP)),
     C("pulleys", "-", "per pulley: omega [rad/s] and torque [N m] of the steady state", "",

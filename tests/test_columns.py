@@ -77,6 +77,14 @@ def test_a_belt_drive_run_writes_only_registered_columns(tmp_path):
     assert len(header(out / HISTORY)) > 20
 
 
+def test_a_stationary_belt_drive_writes_only_registered_columns(tmp_path):
+    out = tmp_path / "steady"
+    done = cli("run", ROOT / "examples" / "paper_belt_drive_ale.toml", "--out", out, "--quiet",
+               "--set", "analysis.kind=stationary")
+    assert done.returncode == 0, done.stderr
+    assert_run_registered(out)
+
+
 def test_a_static_run_and_a_sweep_write_only_registered_columns(tmp_path):
     scene = ROOT / "examples" / "cantilever_tip_moment.toml"
     done = cli("sweep", scene, "--param", "belt.EI=1.0,2.0", "--set", "mesh.elements=8",
