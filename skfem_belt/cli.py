@@ -1,4 +1,4 @@
-"""Command line: ``skfem-belt run | check | sweep | plot | render | mesh``.
+"""Command line: ``skfem-belt run | check | sweep | plot | render | mesh | columns``.
 
 Exit codes: 0 done, 1 the solver stopped early (what was computed is written; for a sweep:
 some case failed, its reason is in sweep.csv), 2 bad input
@@ -14,13 +14,14 @@ from .analyses import AnalysisFailed, OutputFolderError, RunInterrupted, check, 
 from .analyses.common import check_output, is_previous_output, output_path
 from .beltpath import write_mesh
 from .build import build_model
+from .columns import markdown, text_table
 from .pictures import Painter
-from .plots import plot_results
+from .plots import NothingToPlot, plot_results
 from .progress import CaseProgress, on_terminal, terminal_progress
 from .render import render_results
 from .scene import load_scene, reference
 from .schema import Problems, SceneError
-from .study import StudyError, cases, parse_param, sweep
+from .study import TABLE, StudyError, cases, parse_param, sweep
 
 DESCRIPTION = """Axially moving belts with ANCF cable elements on scikit-fem.
 
@@ -28,12 +29,13 @@ Scene files are TOML, SI units throughout.  Every run writes into its output fol
 summary.json, nodes.csv (x,rx,ry,drx,dry), profile.csv (x,rx,ry,axial_force,bending_moment,
 curvature), belt.vtu (ParaView) and state.npz; a dynamic run also history.csv and belt.pvd.
 The output folder starts empty: an earlier skfem-belt output there is cleared, a folder
-with anything else is refused unless --force.  The scene format:
+with anything else is refused unless --force.  `skfem-belt columns` prints every output
+column and value (name, SI unit, meaning, sign; also docs/columns.md).  The scene format:
 """
 
 SET_HELP = ("override a scene value, as TOML (repeatable): contact.mu=0.5, analysis.t_end=2, "
-            "analysis.scheme=hht; arrays of tables by name or index: pulley.driven.radius=0.1, "
-            "pulley[1].radius=0.1")
+            "analysis.scheme=hht; arrays of tables by name or index: pulley.driven.inertia=0.5, "
+            "pulley[1].inertia=0.5; a new analysis.kind drops the keys of the old one")
 EXAMPLES = {
     "run": "examples:\n  skfem-belt run examples/paper_belt_drive_ale.toml --out out/ale "
            "--set contact.mu=0.5 --set analysis.t_end=2\n"
@@ -48,6 +50,7 @@ EXAMPLES = {
     "plot": "example:\n  skfem-belt plot out/paper_belt_drive_ale",
     "render": "example:\n  skfem-belt render out/paper_belt_drive_ale",
     "mesh": "example:\n  skfem-belt mesh examples/paper_belt_drive_ale.toml ale_40.vtu",
+    "columns": "examples:\n  skfem-belt columns\n  skfem-belt columns --markdown > docs/columns.md",
 }
 
 
@@ -107,6 +110,11 @@ def _parser():
                      "arc length x and region tags), to reuse or edit")
     mesh_p.add_argument("scene", help="scene file (TOML)")
     mesh_p.add_argument("file", help="mesh file to write (.vtu)")
+    columns_p = command("columns", "print every column of the output files (history.csv, "
+                        "profile.csv, nodes.csv, sweep.csv, modes.csv), value of summary.json "
+                        "and .vtu array: name, SI unit, meaning, sign")
+    columns_p.add_argument("--markdown", action="store_true",
+                           help="as docs/columns.md (which is made so)")
     return parser
 
 
@@ -154,8 +162,12 @@ def _run(args):
         if painter is not None:
             painter.close()
     summary = result.summary
+    levels = summary.get("adapt", {}).get("levels", [])
+    adapting = (f"; the mesh adaptation's {len(levels)} levels: "
+                f"{sum(level['newton_iterations'] for level in levels)}" if levels else "")
     print(f"{summary['kind']} analysis converged in {summary['wall_time_s']:.3g} s "
-          f"({summary['newton_iterations']} Newton iterations); results in {result.out}")
+          f"({summary['newton_iterations']} Newton iterations{adapting}); results in "
+          f"{result.out}")
     return 0
 
 
@@ -213,13 +225,23 @@ def _results(path):
 
 
 def _plot(args):
-    written = plot_results(_results(args.dir))
+    try:
+        written = plot_results(_results(args.dir))
+    except NothingToPlot as err:
+        _error(str(err))
+        return 2
     print(f"{len(written)} pictures redone: {', '.join(p.name for p in written)}")
     return 0
 
 
 def _render(args):
-    written = render_results(_results(args.dir))
+    out = _results(args.dir)
+    if (out / TABLE).exists():
+        first = next((p for p in sorted(out.iterdir()) if (p / "summary.json").exists()), None)
+        raise OutputFolderError(f"{args.dir}: the folder of a study ({TABLE}); render one of "
+                                f"its cases{f', e.g. {first}' if first else ''}, or plot "
+                                "the study with skfem-belt plot")
+    written = render_results(out)
     if not written:
         _error(f"{args.dir}: nothing rendered (no field to show, or no OpenGL here)")
         return 1
@@ -236,8 +258,13 @@ def _mesh(args):
     return 0
 
 
+def _columns(args):
+    print(markdown() if args.markdown else text_table() + "\n", end="")
+    return 0
+
+
 COMMANDS = {"run": _run, "check": _check, "sweep": _sweep, "plot": _plot, "render": _render,
-            "mesh": _mesh}
+            "mesh": _mesh, "columns": _columns}
 
 
 if __name__ == "__main__":

@@ -6,28 +6,10 @@ ParaView output.  A state is written as two parts, each a .vtu of line cells: ``
 deformed centreline, ``vtu_points_per_element`` points per element) and, if the model has
 pulleys, ``pulleys`` (each pulley's rim and one spoke at its rotation angle, so that the
 rotation, and slip against the belt, shows).  ``belt.vtu`` / ``pulleys.vtu`` hold the final
-state; a dynamic run's ``belt.pvd`` names ``frames/belt_NNNNN.vtu`` (part 0) and
-``frames/pulleys_NNNNN.vtu`` (part 1) at strictly increasing times: ParaView opens it as a
-multiblock with one block per part.  Point data, SI units:
-
-============  ================  =====  ======================================================
-part          array             unit   what
-============  ================  =====  ======================================================
-belt          x                 m      reference arc length
-belt          displacement      m      r - r_reference (vector, z = 0)
-belt          velocity          m/s    material velocity r_t + v0 r' (vector, eq 48)
-belt          speed             m/s    belt (material) speed, the velocity's length
-belt          axial_force       N      N = EA eps
-belt          bending_moment    N m    M = EI (K - K0)
-belt          curvature         1/m    material curvature K (eq 36)
-belt          contact_pressure  Pa     c_c max(-gap, 0), with roll contact (eq 43)
-belt          slip_velocity     m/s    belt surface minus pulley rim velocity along the belt
-                                       tangent (``RollContact.fields``); NaN off contact
-pulleys       pulley            -      index of the pulley in the scene's ``[[pulley]]`` list
-pulleys       angle             rad    rotation angle (the spoke's direction)
-pulleys       omega             rad/s  angular velocity
-pulleys       velocity          m/s    rigid-body velocity m_t + omega e_z x (p - m) (vector)
-============  ================  =====  ======================================================
+state; a dynamic run's ``belt.pvd`` names, at strictly increasing times, a multiblock
+``frames/frame_NNNNN.vtm`` of ``frames/belt_NNNNN.vtu`` and ``frames/pulleys_NNNNN.vtu``,
+its blocks named after the parts.  The point data, their SI units
+and meanings: ``columns.COLUMNS`` (files belt.vtu and pulleys.vtu).
 
 ParaView does not show units, so each array also carries its unit as VTK's ``UNITS_LABEL``
 information key (``array.GetInformation().Get(vtkDataArray.UNITS_LABEL())``; meshio ignores
@@ -43,26 +25,9 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from .columns import BELT_VTU, PULLEYS_VTU, find
 from .pulleys import Pulleys
 
-# name: (label in pictures, SI unit) of every quantity written to .vtu, .csv and pictures
-QUANTITIES = {
-    "t": ("time t", "s"),
-    "x": ("reference arc length x", "m"),
-    "displacement": ("displacement", "m"),
-    "velocity": ("velocity", "m/s"),
-    "speed": ("belt speed", "m/s"),
-    "axial_force": ("axial force N", "N"),
-    "bending_moment": ("bending moment M", "N m"),
-    "curvature": ("curvature K", "1/m"),
-    "contact_pressure": ("contact pressure", "Pa"),
-    "slip_velocity": ("slip velocity", "m/s"),
-    "angle": ("pulley angle", "rad"),
-    "omega": ("angular velocity omega", "rad/s"),
-    "v0": ("transport speed v0", "m/s"),
-    "frequency": ("angular frequency Im lambda", "rad/s"),
-    "growth": ("growth rate Re lambda", "1/s"),
-}
 
 
 def _plain(value):
@@ -125,12 +90,6 @@ class CsvAppender:
 
     def close(self):
         self.file.close()
-
-
-def label(name):
-    """Axis or colour-bar label of a written quantity, e.g. "axial force N [N]"."""
-    text, unit = QUANTITIES[name]
-    return f"{text} [{unit}]"
 
 
 def pulley_term(model):
@@ -222,12 +181,12 @@ def write_vtu(path, mesh, t=None):
         meshio.write(temporary, mesh, file_format="vtu", compression=None)
         tree = ElementTree.parse(temporary)
         for array in tree.getroot().iter("DataArray"):
-            unit = QUANTITIES.get(array.get("Name"), (None, None))[1]
-            if unit is not None:
+            column = find(array.get("Name"), BELT_VTU) or find(array.get("Name"), PULLEYS_VTU)
+            if column is not None and column.unit != "-":
                 # after the data: meshio reads the element's leading text, VTK the key
                 key = ElementTree.SubElement(array, "InformationKey", name="UNITS_LABEL",
                                              location="vtkDataArray")
-                key.text = unit
+                key.text = column.unit
         if t is not None:
             grid = tree.getroot().find("UnstructuredGrid")
             field = ElementTree.Element("FieldData")
@@ -247,14 +206,29 @@ def write_parts(directory, parts, t=None, suffix=""):
     return files
 
 
+def write_vtm(path, files):
+    """A VTK multiblock (.vtm) of the .vtu ``files`` {part name: path}, each block named after
+    its part (relative file names: the .vtm moves with them)."""
+    rows = "\n".join(f'    <DataSet index="{k}" name={quoteattr(name)} '
+                      f'file={quoteattr(os.path.relpath(file, Path(path).parent))}/>'
+                      for k, (name, file) in enumerate(files.items()))
+    with atomic(path) as temporary:
+        temporary.write_text('<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" '
+                             f'version="1.0">\n  <vtkMultiBlockDataSet>\n{rows}\n'
+                             "  </vtkMultiBlockDataSet>\n</VTKFile>\n")
+
+
 class PvdSeries:
-    """A ParaView collection (.pvd): at each time one .vtu per part (belt, pulleys), as blocks
-    of a multiblock; rewritten (atomically) after every frame, so that it always opens."""
+    """A ParaView collection (.pvd) of one named multiblock (.vtm) per time, whose blocks are
+    the parts (belt, pulleys): readers show the parts by name (ParaView, and pyvista's
+    ``PVDReader``, which ignores the names of a .pvd's own datasets, one level down:
+    ``reader.read()[0]["belt"]``).  Rewritten (atomically) after every frame, so that it
+    always opens."""
 
     def __init__(self, path):
         self.path = Path(path)
         self.times = []
-        self.datasets = []                   # (time, part name, file relative to the .pvd)
+        self.datasets = []                   # (time, .vtm file relative to the .pvd)
 
     @classmethod
     def resume(cls, path, until):
@@ -263,25 +237,24 @@ class PvdSeries:
         for element in ElementTree.parse(series.path).getroot().iter("DataSet"):
             time = float(element.get("timestep"))
             if time <= until:
-                series.datasets.append((time, element.get("name", "belt"), element.get("file")))
-        series.times = sorted({time for time, _, _ in series.datasets})
+                series.datasets.append((time, element.get("file")))
+        series.times = [time for time, _ in series.datasets]
         return series
 
     def add(self, time, files):
-        """Files {part name: .vtu path} of the state at ``time`` [s], after every earlier one."""
+        """Files {part name: .vtu path} of the state at ``time`` [s], after every earlier one:
+        their .vtm is written beside the first."""
         time = float(time)
         if self.times and not time > self.times[-1]:
             raise ValueError(f"a frame at t = {time!r} s after t = {self.times[-1]!r} s: the "
                              "times of a series must increase")
+        first = Path(next(iter(files.values())))
+        frame = first.with_name(f"frame_{len(self.times):05d}.vtm")
+        write_vtm(frame, files)
         self.times.append(time)
-        self.datasets += [(time, name, Path(os.path.relpath(file, self.path.parent)).as_posix())
-                          for name, file in files.items()]
-        parts = {}                           # part number by name, in order of appearance
-        for _, name, _ in self.datasets:
-            parts.setdefault(name, len(parts))
-        rows = "\n".join(f'    <DataSet timestep="{t!r}" part="{parts[name]}" '
-                         f'name={quoteattr(name)} file={quoteattr(file)}/>'
-                         for t, name, file in self.datasets)
+        self.datasets.append((time, Path(os.path.relpath(frame, self.path.parent)).as_posix()))
+        rows = "\n".join(f'    <DataSet timestep="{t!r}" part="0" file={quoteattr(file)}/>'
+                         for t, file in self.datasets)
         with atomic(self.path) as temporary:
             temporary.write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" '
                                  'version="0.1">\n'

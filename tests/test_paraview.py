@@ -1,7 +1,6 @@
 """ParaView output: the .pvd series of a dynamic run opens as ParaView opens it (pyvista's PVD
 reader, every frame) and every .vtu reads with meshio; frames carry the belt's fields with
 their units, the pulleys as a block of their own that turns; the series' times increase."""
-import re
 from pathlib import Path
 from types import SimpleNamespace
 from xml.etree import ElementTree
@@ -11,10 +10,10 @@ import numpy as np
 import pytest
 
 import skfem_belt as sb
-from skfem_belt import output
 from skfem_belt.analyses.dynamic import Recorder
 from skfem_belt.balance import EnergyBalance
-from skfem_belt.output import QUANTITIES, RIM_POINTS, PvdSeries
+from skfem_belt.columns import BELT_VTU, PULLEYS_VTU, find
+from skfem_belt.output import RIM_POINTS, PvdSeries
 
 pv = pytest.importorskip("pyvista")
 from vtkmodules.vtkCommonCore import vtkDataArray  # noqa: E402
@@ -54,11 +53,10 @@ def units(dataset):
 def test_every_frame_opens_in_the_pvd_reader_and_in_meshio(drive):
     out = drive.out
     elements = datasets(out / "belt.pvd")
-    # every file named by the .pvd, relative to it, exists: the belt and the pulleys each time
-    assert {e.get("name") for e in elements} == {"belt", "pulleys"}
+    # every file named by the .pvd, relative to it, exists: a multiblock each time
     for e in elements:
         assert (out / e.get("file")).is_file(), e.get("file")
-    times_in_order = [float(e.get("timestep")) for e in elements if e.get("name") == "belt"]
+    times_in_order = [float(e.get("timestep")) for e in elements]
     assert times_in_order[0] == 0.0 and times_in_order[-1] == pytest.approx(0.1)
     assert np.all(np.diff(times_in_order) > 0.0)               # strictly, in file order
     reader = pv.PVDReader(out / "belt.pvd")
@@ -66,7 +64,9 @@ def test_every_frame_opens_in_the_pvd_reader_and_in_meshio(drive):
     angles = []
     for time in reader.time_values:
         reader.set_active_time_value(time)
-        belt, pulleys = reader.read()
+        (frame,) = reader.read()
+        assert frame.keys() == ["belt", "pulleys"]             # the blocks by name
+        belt, pulleys = frame["belt"], frame["pulleys"]
         assert set(BELT_FIELDS) <= set(belt.point_data.keys())
         assert set(pulleys.point_data.keys()) == set(PULLEY_FIELDS)
         assert belt.field_data["TimeValue"][0] == time
@@ -76,19 +76,21 @@ def test_every_frame_opens_in_the_pvd_reader_and_in_meshio(drive):
         mesh = meshio.read(path)
         assert mesh.points.shape[1] == 3 and len(mesh.cells[0].data) > 0
         assert "TimeValue" in mesh.field_data
-    assert len(list((out / "frames").glob("*.vtu"))) == len(elements)
+    assert len(list((out / "frames").glob("*.vtu"))) == 2 * len(elements)      # belt, pulleys
     # the driver turns once the spin-up has started at 0.05 s
     assert angles[0] == 0.0 and angles[-1] > 0.0
 
 
 def test_fields_carry_their_units_and_are_documented(drive):
     belt, pulleys = pv.read(drive.out / "belt.vtu"), pv.read(drive.out / "pulleys.vtu")
-    for dataset in (belt, pulleys):
+    for dataset, file in ((belt, BELT_VTU), (pulleys, PULLEYS_VTU)):
         for name, unit in units(dataset).items():
-            assert unit == (QUANTITIES[name][1] if name != "pulley" else None), name
+            expected = find(name, file).unit
+            assert unit == (expected if expected != "-" else None), name
     readme = (ROOT / "README.md").read_text()
-    for name in BELT_FIELDS + PULLEY_FIELDS:
-        assert re.search(rf"^\S+\s+{name}\s", output.__doc__, re.M), f"{name} not in the table"
+    for name, file in [(n, BELT_VTU) for n in BELT_FIELDS] + [(n, PULLEYS_VTU)
+                                                              for n in PULLEY_FIELDS]:
+        assert find(name, file) is not None, f"{name} not in the table"
         assert f"`{name}`" in readme, f"{name} not in the README"
 
 
@@ -132,6 +134,8 @@ def test_a_series_never_goes_back_in_time(tmp_path):
         series.add(0.0, {"belt": tmp_path / "late.vtu"})
     resumed = PvdSeries.resume(tmp_path / "s.pvd", until=0.05)
     assert resumed.times == [0.0] and len(resumed.datasets) == 1
+    resumed.add(0.1, {"belt": tmp_path / "belt_again.vtu"})
+    assert [float(e.get("timestep")) for e in datasets(tmp_path / "s.pvd")] == [0.0, 0.1]
 
 
 def test_a_stopped_run_does_not_append_its_start_after_later_frames(tmp_path, drive):
@@ -151,5 +155,15 @@ def test_a_stopped_run_does_not_append_its_start_after_later_frames(tmp_path, dr
     recorder.finish(step(0.0, 0))
     recorder.close()
     assert recorder.series.times == [0.0, 0.15]
-    assert [float(e.get("timestep")) for e in datasets(tmp_path / "belt.pvd")] == \
-        [0.0, 0.0, 0.15, 0.15]
+    assert [float(e.get("timestep")) for e in datasets(tmp_path / "belt.pvd")] == [0.0, 0.15]
+
+
+def test_frames_at_the_multiples_of_the_output_interval(tmp_path):
+    """The steps land on the frame times even where the step control cuts steps (the belt
+    lands on the driver at 0.0075 s), as the PVD reader sees them."""
+    scene = sb.Scene.from_file(DRIVE, overrides=[("analysis.t_end", 0.03),
+                                                 ("analysis.output_interval", 0.01)])
+    result = sb.run(scene, out=tmp_path)
+    reader = pv.PVDReader(tmp_path / "belt.pvd")
+    assert reader.time_values == pytest.approx([0.0, 0.01, 0.02, 0.03], rel=1e-12, abs=1e-15)
+    assert result.summary["stats"]["rejected_steps"] > 0      # cut steps did not shift them
