@@ -10,24 +10,27 @@ state; a dynamic run's ``belt.pvd`` names ``frames/belt_NNNNN.vtu`` (part 0) and
 ``frames/pulleys_NNNNN.vtu`` (part 1) at strictly increasing times: ParaView opens it as a
 multiblock with one block per part.  Point data, SI units:
 
-============  ================  =====  ======================================================
-part          array             unit   what
-============  ================  =====  ======================================================
-belt          x                 m      reference arc length
-belt          displacement      m      r - r_reference (vector, z = 0)
-belt          velocity          m/s    material velocity r_t + v0 r' (vector, eq 48)
-belt          speed             m/s    belt (material) speed, the velocity's length
-belt          axial_force       N      N = EA eps
-belt          bending_moment    N m    M = EI (K - K0)
-belt          curvature         1/m    material curvature K (eq 36)
-belt          contact_pressure  Pa     c_c max(-gap, 0), with roll contact (eq 43)
-belt          slip_velocity     m/s    belt surface minus pulley rim velocity along the belt
-                                       tangent (``RollContact.fields``); NaN off contact
-pulleys       pulley            -      index of the pulley in the scene's ``[[pulley]]`` list
-pulleys       angle             rad    rotation angle (the spoke's direction)
-pulleys       omega             rad/s  angular velocity
-pulleys       velocity          m/s    rigid-body velocity m_t + omega e_z x (p - m) (vector)
-============  ================  =====  ======================================================
+============  =====================  =====  ======================================================
+part          array                  unit   what
+============  =====================  =====  ======================================================
+belt          x                      m      reference arc length
+belt          displacement           m      r - r_reference (vector, z = 0)
+belt          velocity               m/s    material velocity r_t + v0 r' (vector, eq 48)
+belt          speed                  m/s    belt (material) speed, the velocity's length
+belt          axial_force            N      N, from element equilibrium (``recovery``)
+belt          bending_moment         N m    M, from element equilibrium (``recovery``)
+belt          axial_force_strain     N      EA eps at the point (with the element's parasitic
+                                            oscillation of the strain)
+belt          bending_moment_strain  N m    EI (K - K0) at the point
+belt          curvature              1/m    material curvature K (eq 36)
+belt          contact_pressure       Pa     c_c max(-gap, 0), with roll contact (eq 43)
+belt          slip_velocity          m/s    belt surface minus pulley rim velocity along the belt
+                                            tangent (``RollContact.fields``); NaN off contact
+pulleys       pulley                 -      index of the pulley in the scene's ``[[pulley]]`` list
+pulleys       angle                  rad    rotation angle (the spoke's direction)
+pulleys       omega                  rad/s  angular velocity
+pulleys       velocity               m/s    rigid-body velocity m_t + omega e_z x (p - m) (vector)
+============  =====================  =====  ======================================================
 
 ParaView does not show units, so each array also carries its unit as VTK's ``UNITS_LABEL``
 information key (``array.GetInformation().Get(vtkDataArray.UNITS_LABEL())``; meshio ignores
@@ -54,6 +57,8 @@ QUANTITIES = {
     "speed": ("belt speed", "m/s"),
     "axial_force": ("axial force N", "N"),
     "bending_moment": ("bending moment M", "N m"),
+    "axial_force_strain": ("axial force EA eps", "N"),
+    "bending_moment_strain": ("bending moment EI (K - K0)", "N m"),
     "curvature": ("curvature K", "1/m"),
     "contact_pressure": ("contact pressure", "Pa"),
     "slip_velocity": ("slip velocity", "m/s"),
@@ -166,7 +171,8 @@ def belt_mesh(model, q_full, v_full=None, t=None, points_per_element=16, v0=None
     point_data = {"x": x, "displacement": _vectors(r - reference),
                   "velocity": _vectors(f["velocity"])}
     point_data.update({name: f[name] for name in
-                       ("speed", "axial_force", "bending_moment", "curvature")})
+                       ("speed", "axial_force", "bending_moment", "curvature",
+                        "axial_force_strain", "bending_moment_strain")})
     point_data.update(model.term_fields(q_full, x, t, v_full, v0))
     return meshio.Mesh(_vectors(r), [("line", _lines(x.size, mesh.closed))],
                        point_data=point_data)

@@ -6,6 +6,7 @@ energies, fields and history columns (``terms.base.Term``), these add the belt's
 import numpy as np
 
 from .kernels import material_velocity
+from .recovery import section_forces
 from .terms.elastic import Elastica
 
 
@@ -66,9 +67,11 @@ def term_history(model, q_full, v_full, t):
 def fields(model, q_full, x, v_full=None, t=None, v0=None):
     """Centreline quantities at reference arc lengths x (arrays of len(x)).
 
-    rx, ry [m]; axial_force N = EA eps [N]; bending_moment M = EI (K - K0) [N m];
-    curvature K (material curvature, eq 36) [1/m]; strain eps (eq 35); velocity: the material
-    velocity r_t + v0 r' (eq 6), (2, len(x)) [m/s]; speed: its magnitude [m/s].
+    rx, ry [m]; axial_force N [N] and bending_moment M [N m]: the section's stress
+    resultants recovered from element equilibrium (``recovery``); axial_force_strain N = EA eps [N] and bending_moment_strain
+    M = EI (K - K0) [N m]: of the strain at the point (the element's parasitic oscillation in
+    N); curvature K (material curvature, eq 36) [1/m]; strain eps (eq 35); velocity: the
+    material velocity r_t + v0 r' (eq 6), (2, len(x)) [m/s]; speed: its magnitude [m/s].
     """
     r, d1, d2 = model.mesh.evaluate(q_full[:model.n_belt], x)
     eps = np.hypot(d1[0], d1[1]) - 1.0
@@ -76,8 +79,15 @@ def fields(model, q_full, x, v_full=None, t=None, v0=None):
     elastica = model.term_of(Elastica)
     K0 = elastica.reference_curvature(x, t) if elastica is not None else 0.0
     out = {"x": np.asarray(x, dtype=float), "rx": r[0], "ry": r[1], "drx": d1[0], "dry": d1[1],
-           "axial_force": model.section.EA * eps, "bending_moment": model.section.EI * (K - K0),
-           "curvature": K, "strain": eps}
+           "axial_force_strain": model.section.EA * eps,
+           "bending_moment_strain": model.section.EI * (K - K0), "curvature": K, "strain": eps}
+    if elastica is not None:
+        recovered = section_forces(model, q_full, t, v_full, v0)
+        out["axial_force"] = recovered.axial_force(x)
+        out["bending_moment"] = recovered.bending_moment(x)
+    else:                                # no elastic forces to recover from
+        out["axial_force"] = out["axial_force_strain"]
+        out["bending_moment"] = out["bending_moment_strain"]
     v0, _ = model.speed(t, v0)
     rt = model.mesh.evaluate(v_full[:model.n_belt], x, 0)[0] if v_full is not None else 0.0 * r
     out["velocity"] = rt + v0 * d1

@@ -12,17 +12,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 import skfem_belt as sb
 from skfem_belt.adapt import GRADING, adapted_nodes, transfer_belt
 from skfem_belt.beltpath import read_mesh
-from skfem_belt.estimate import estimate, load_density, nodal_slopes, recovery_indicator
+from skfem_belt.estimate import estimate, recovery_indicator
 from skfem_belt.mesh import BeltMesh
 
 from test_verification_statics import EI, L, NodalLoad, cantilever, solve_static, \
-    tip_moment_solution
+    tip_load_axial_force, tip_moment_solution
 
 DRIVE = Path(__file__).resolve().parent.parent / "examples" / "paper_belt_drive_ale.toml"
 REFERENCE_MESH = {"contact_size": 0.00125, "span_size": 0.00625}       # 630 elements
@@ -52,7 +50,7 @@ def drive_reference(folder, torque):
     data["pulley"][1]["load_torque"] = torque
     result = run(data, folder, f"reference_{torque:g}")
     x = np.linspace(0.0, result.model.mesh.length, 20001)[:-1]
-    return x, result.model.fields(result.q, x)["axial_force"]
+    return x, result.model.fields(result.q, x)["axial_force_strain"]
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +60,7 @@ def reference(tmp_path_factory):
 
 def true_error(result, reference):
     x, N = reference
-    return float(np.max(np.abs(result.model.fields(result.q, x)["axial_force"] - N)))
+    return float(np.max(np.abs(result.model.fields(result.q, x)["axial_force_strain"] - N)))
 
 
 # ---- transfer ---------------------------------------------------------------------------------
@@ -104,66 +102,6 @@ def test_adapted_nodes_size_grade_keep_fixed_nodes_and_respect_max_elements():
     assert limited and nodes.size - 1 <= 9
 
 
-def test_load_density_is_exact_for_densities_linear_on_each_element():
-    """The nodal value and slope moments of a load density that is linear on each element and
-    jumps at the nodes (the friction reversing at a node) give that density back; at a point
-    node (a support's reaction in its loads) the density continues instead."""
-    rng = np.random.default_rng(3)
-    for closed in (True, False):
-        nodes = np.sort(rng.uniform(0.0, 1.0, 9))
-        mesh = (BeltMesh(nodes, closed=True, length=1.2) if closed
-                else BeltMesh(np.concatenate(([0.0], nodes, [1.2]))))
-        density = rng.normal(size=(mesh.n_elements, 2, 2))     # element, end, component
-        point = [] if closed else [0, 5, mesh.n_nodes - 1]
-        if point:                                   # continuous in value and slope at node 5
-            slope = (density[4, 1] - density[4, 0]) / mesh.element_length[4]
-            density[5, 0] = density[4, 1]
-            density[5, 1] = density[5, 0] + slope * mesh.element_length[5]
-            for e in (0, mesh.n_elements - 1):      # constant on the end elements
-                density[e, 1] = density[e, 0]
-        h = mesh.element_length[:, None]
-        moments = np.array([[0.35, 0.15], [1 / 20, 1 / 30], [0.15, 0.35], [-1 / 30, -1 / 20]])
-        local = np.einsum("mk,ekc->emc", moments, density)   # H0, H1, H2, H3 moments
-        local[:, [0, 2]] *= h[:, None]
-        local[:, [1, 3]] *= h[:, None] ** 2
-        loads = np.zeros((mesh.n_nodes, 4))
-        start = np.arange(mesh.n_elements)
-        np.add.at(loads, start, local[:, :2].reshape(-1, 4))
-        np.add.at(loads, (start + 1) % mesh.n_nodes, local[:, 2:].reshape(-1, 4))
-        loads[point] += rng.normal(size=(len(point), 4))       # point forces and moments
-        np.testing.assert_allclose(load_density(mesh, loads, point), density, atol=1e-9)
-
-
-def test_nodal_slopes_are_exact_for_parabolas_and_do_not_average_across_a_kink():
-    """ENO stencils: a parabola's slopes exactly at every node (the ends of an open belt
-    included); a kink between two nodes leaves each neighbour's slope that of its own side;
-    at a kink on a node the element ending there gets the left slope, the one starting
-    there the right one."""
-    rng = np.random.default_rng(4)
-    x = np.sort(np.concatenate(([0.0, 1.0], rng.uniform(0.0, 1.0, 14))))
-    mesh = BeltMesh(x)
-    for slopes in nodal_slopes(mesh, 2 * x**2 - x + 3):
-        np.testing.assert_allclose(slopes, 4 * x - 1, atol=1e-9)
-    kink = 0.5 * (x[7] + x[8])
-    for slopes in nodal_slopes(mesh, np.abs(x - kink) + x**2):
-        np.testing.assert_allclose(slopes[[7, 8]], [2 * x[7] - 1, 2 * x[8] + 1], atol=1e-9)
-    as_end, as_start = nodal_slopes(mesh, np.abs(x - x[8]) + x**2)
-    np.testing.assert_allclose([as_end[8], as_start[8]], [2 * x[8] - 1, 2 * x[8] + 1],
-                               atol=1e-9)
-    smooth = np.arange(x.size) != 8
-    np.testing.assert_array_equal(as_end[smooth], as_start[smooth])
-    loop = np.sort(np.concatenate([rng.uniform(a, a + 0.2, 4) for a in (0.03, 0.28, 0.53, 0.78)]))
-    closed = BeltMesh(loop, closed=True, length=1.0)
-    phase = np.mod(loop - 0.25, 1.0) - 0.5                   # a triangle wave, kinks at 1/4, 3/4
-    as_end, as_start = nodal_slopes(closed, np.abs(phase))
-    # every element without a kink gets the exact slopes at both its nodes
-    smooth = np.sign(phase) == np.sign(np.roll(phase, -1))    # element i: nodes i, i + 1
-    assert smooth.sum() == loop.size - 2
-    np.testing.assert_allclose(as_start[smooth], np.sign(phase)[smooth], atol=1e-9)
-    np.testing.assert_allclose(np.roll(as_end, -1)[smooth], np.sign(np.roll(phase, -1))[smooth],
-                               atol=1e-9)
-
-
 def test_recovery_follows_a_kink_on_a_node():
     """The recovered field of a V with its tip on a node (the friction reversal's kink of N)
     is the V itself: the indicator of its exact values is round-off, where one slope at the
@@ -184,22 +122,8 @@ def test_effectivity_tip_moment(n):
     """Cantilever bent into a circle by a tip moment: N = 0 exactly, N_h is the element's
     spurious strain.  Measured effectivity 1.000 at 8, 16 and 32 elements."""
     mesh, model, q = tip_moment_solution(math.pi / 2, n)
-    true = np.max(np.abs(model.fields(q, mesh.sample(32))["axial_force"]))
+    true = np.max(np.abs(model.fields(q, mesh.sample(32))["axial_force_strain"]))
     assert 1 / 3 <= estimate(model, q).largest / true <= 3.0
-
-
-def tip_load_axial_force(k, s):
-    """N(s) = P sin psi(s) of the inextensible elastica under a dead tip load (psi: downward
-    tangent angle, psi'' = -k cos psi, psi(0) = 0, psi'(L) = 0), by shooting."""
-    def rhs(t, y):
-        return [y[1], -k * np.cos(y[0])]
-
-    def slope_at_tip(c):
-        return solve_ivp(rhs, (0, L), [0.0, c], rtol=1e-12, atol=1e-13).y[1, -1]
-
-    c = brentq(slope_at_tip, 1e-6, k, xtol=1e-14)
-    psi = solve_ivp(rhs, (0, L), [0.0, c], rtol=1e-12, atol=1e-13, dense_output=True).sol(s)[0]
-    return k * EI / L**2 * np.sin(psi)
 
 
 @pytest.mark.parametrize("fix", [("rx", "ry", "dry"), ("rx", "ry", "drx", "dry")])
@@ -214,7 +138,8 @@ def test_effectivity_tip_load(n, fix):
     mesh, model = cantilever(n, [NodalLoad(n, force=(0.0, -k * EI / L**2))], fix=fix)
     q = model.expand(solve_static(model, load_steps=10).final)
     x = mesh.sample(32)
-    true = np.max(np.abs(model.fields(q, x)["axial_force"] - tip_load_axial_force(k, x)))
+    exact = k * EI / L**2 * tip_load_axial_force(k, x / L)
+    true = np.max(np.abs(model.fields(q, x)["axial_force_strain"] - exact))
     assert 1 / 3 <= estimate(model, q).largest / true <= 3.0
 
 
@@ -369,8 +294,8 @@ def test_static_cantilever_adapts_and_keeps_its_load_nodes(tmp_path):
     assert info["estimate"] <= 0.3 and len(info["levels"]) > 2 and "warning" not in info
     assert mesh.x[0] == 0.0 and mesh.x[-1] == L and 0.375 in mesh.x
     x = mesh.sample(32)
-    true = np.max(np.abs(result.model.fields(result.q, x)["axial_force"]
-                         - tip_load_axial_force(k, x)))
+    true = np.max(np.abs(result.model.fields(result.q, x)["axial_force_strain"]
+                         - k * EI / L**2 * tip_load_axial_force(k, x / L)))
     assert true == pytest.approx(info["levels"][-1]["largest_indicator"], rel=0.05)
 
 

@@ -509,13 +509,16 @@ def test_stationary_drive_torque_balance_and_tensions(stationary):
     assert T1 > T2 > 0.0
 
 
-def control_volume_imbalance(result, shift=0.0):
+def control_volume_imbalance(result, shift=0.0, strain=False):
     """Steady angular-momentum balance about the driven pulley's centre m of the belt between
     two cuts, at the middles of the two spans moved by ``shift`` [m of reference length]: the
     moments of the cut forces N t - M_s n and of the moments M, of the weight and of the
     pulley (-load) against the outflow of angular momentum rhoA v0^2 [(r - m) x r'] between
     the cuts.  Returns (left-hand side - outflow) [N m]; M_s = dM/ds from differences of the
-    bending moment over +-1e-4 m."""
+    bending moment over +-1e-4 m.  N and M recovered from element equilibrium, or with
+    ``strain`` those of the strain at the point (EA eps, EI (K - K0))."""
+    axial, bending = (("axial_force_strain", "bending_moment_strain") if strain
+                      else ("axial_force", "bending_moment"))
     summary = result.summary
     model, q, v, v0 = result.model, result.q, result.v, summary["v0"]
     m = np.array([DISTANCE, 0.0])
@@ -531,9 +534,9 @@ def control_volume_imbalance(result, shift=0.0):
         a = np.array([f["drx"][1], f["dry"][1]])
         t = a / np.linalg.norm(a)
         n = np.array([-t[1], t[0]])
-        shear = (f["bending_moment"][2] - f["bending_moment"][0]) / 2e-4 / np.linalg.norm(a)
-        force = f["axial_force"][1] * t - shear * n
-        return cross(r - m, force) + f["bending_moment"][1], RHOA * v0**2 * cross(r - m, a)
+        shear = (f[bending][2] - f[bending][0]) / 2e-4 / np.linalg.norm(a)
+        force = f[axial][1] * t - shear * n
+        return cross(r - m, force) + f[bending][1], RHOA * v0**2 * cross(r - m, a)
 
     (moment_a, flux_a), (moment_b, flux_b) = cut(cuts[0]), cut(cuts[1])
     x = np.linspace(cuts[0], cuts[1], 20001)
@@ -575,13 +578,21 @@ def test_stationary_drive_control_volume_around_the_driven_pulley(stationary_ref
     0.097, 0.028, 0.0073 N m: a factor 3.5 and 3.8 per halving, while omega_driven stays
     within 2.4e-4 rad/s.  (With the wrapped configuration stress-free there is no boundary
     layer: 2.5e-3 N m on the 40-element mesh.)  Asserted: each refinement gains a factor 3
-    (order > 1.5) and the finest mesh closes to 0.5 % of the 2 N m load."""
+    (order > 1.5) and the finest mesh closes to 0.5 % of the 2 N m load.
+
+    The forces recovered from element equilibrium (what profile.csv holds) close it far
+    better, 5.3e-3, 1.5e-3 and 8.1e-4 N m on the three meshes: asserted at most a fifth of
+    the strain's imbalance and 0.3 % of the load on each."""
     shifts = (-0.04, -0.02, -0.01, 0.0, 0.01, 0.02, 0.04)
-    worst = [max(abs(control_volume_imbalance(stationary_refined[name], s)) for s in shifts)
-             for name in REFINED]
+    worst = [max(abs(control_volume_imbalance(stationary_refined[name], s, strain=True))
+                 for s in shifts) for name in REFINED]
     assert worst[1] < worst[0] / 3.0
     assert worst[2] < worst[1] / 3.0
     assert worst[2] < 5e-3 * 2.0
+    recovered = [max(abs(control_volume_imbalance(stationary_refined[name], s))
+                     for s in shifts) for name in REFINED]
+    assert np.all(np.array(recovered) < 0.2 * np.array(worst))
+    assert max(recovered) < 3e-3 * 2.0
     omegas = [stationary_refined[name].summary["pulleys"]["driven"]["omega"] for name in REFINED]
     assert np.ptp(omegas) < 1e-3
 
@@ -969,7 +980,10 @@ def test_static_drive_on_uniform_meshes_converges(elements, tmp_path):
     """The released wrapped curvature is released with the load factor in static load
     stepping (the wrapped reference is in equilibrium at load 0): coarse, fine and 10^4
     element meshes reach the pre-tensioned state, whose mean span tension is the same (a
-    released belt at load 0 springs off its pulleys, and Newton diverged from there)."""
+    released belt at load 0 springs off its pulleys, and Newton diverged from there).
+    Measured (forces of element equilibrium): 42.63 N on 1000 elements; 40.2 and 40.9 N on
+    12 and 16, the coarse meshes' own equilibrium (the strain's force oscillates between 4
+    and 100 N along the spans of 12 elements)."""
     data = sb.load_scene(ROOT / "examples" / "paper_belt_drive_ale.toml").data
     keep = ("tolerance", "max_iterations", "active_set_passes", "load_steps", "assembly")
     data["analysis"] = {"kind": "static", **{k: data["analysis"][k] for k in keep}}
@@ -980,7 +994,7 @@ def test_static_drive_on_uniform_meshes_converges(elements, tmp_path):
     x = np.concatenate([np.linspace(r.start, r.end, 9)[1:-1] for r in spans])
     tension = np.mean(model.fields(result.q, x)["axial_force"])
     assert result.summary["converged"]
-    assert tension == pytest.approx(42.4, rel=0.03)
+    assert tension == pytest.approx(42.6, rel=0.07 if elements < 100 else 0.005)
 
 
 @pytest.mark.parametrize("gravity", [True, False])

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from skfem_belt.cli import main
-from test_verification_statics import tip_load_exact
+from test_verification_statics import tip_load_axial_force, tip_load_exact
 
 try:
     import tomllib
@@ -30,17 +30,24 @@ SCENES = sorted(p for p in EXAMPLES.glob("*.toml") if p.name.startswith(("cantil
 # Per scene: tolerances of the quantities its check compares, each a 1.5-3x margin on the
 # value measured at the scene's mesh (quoted; more where that value is round-off).
 TOLERANCES = {
-    # tip moment: max nodal |r - r_exact| [m], |tip angle error| [rad], pointwise
-    # max |M/M_exact - 1| (O(h^2)), max |axial strain| (exact 0)
-    # 16 elements; measured 3.58e-7, 6.1e-7, 8.0e-4, 1.7e-7
-    "cantilever_tip_moment_quarter": dict(position=1e-6, angle=1.5e-6, moment=2e-3, strain=5e-7),
-    # 16 elements; measured 7.83e-6, 2.0e-5, 3.2e-3, 2.8e-6
-    "cantilever_tip_moment": dict(position=2e-5, angle=5e-5, moment=7e-3, strain=6e-6),
-    # 32 elements; measured 6.15e-6, 3.9e-5, 3.2e-3, 2.7e-6
-    "cantilever_tip_moment_ring": dict(position=1e-5, angle=8e-5, moment=7e-3, strain=6e-6),
-    # tip load P L^2/EI = 2: tip u/L, v/L [-] and rotation [rad] against the elastica
-    # 32 elements; measured 2.76e-6, 5.93e-6, 3.56e-6
-    "cantilever_tip_load": dict(displacement=1e-5, angle=1e-5),
+    # tip moment: max nodal |r - r_exact| [m], |tip angle error| [rad], of the strain
+    # pointwise max |EI (K - K0) / M - 1| (O(h^2)) and max |axial strain| (exact 0); of the
+    # forces recovered from element equilibrium (exact: round-off) max |M / M_exact - 1| and
+    # max |N| / EA
+    # 16 elements; measured 3.58e-7, 6.1e-7, 8.0e-4, 1.7e-7; 3.5e-11, 6e-15
+    "cantilever_tip_moment_quarter": dict(position=1e-6, angle=1.5e-6, moment=2e-3, strain=5e-7,
+                                          recovered=1e-9),
+    # 16 elements; measured 7.83e-6, 2.0e-5, 3.2e-3, 2.8e-6; 6.3e-12, 1.2e-15
+    "cantilever_tip_moment": dict(position=2e-5, angle=5e-5, moment=7e-3, strain=6e-6,
+                                  recovered=1e-9),
+    # 32 elements; measured 6.15e-6, 3.9e-5, 3.2e-3, 2.7e-6; 1.7e-12, 1.2e-15
+    "cantilever_tip_moment_ring": dict(position=1e-5, angle=8e-5, moment=7e-3, strain=6e-6,
+                                       recovered=1e-9),
+    # tip load P L^2/EI = 2: tip u/L, v/L [-] and rotation [rad] against the elastica; the
+    # recovered axial force against P sin psi [N] and moment against -P (rx(L) - rx) [N m]
+    # (the strain's axial force oscillates by +-21.5 N here, |N| <= P = 2 N exactly)
+    # 32 elements; measured 2.76e-6, 5.93e-6, 3.56e-6; 1.42e-5, 9.9e-6
+    "cantilever_tip_load": dict(displacement=1e-5, angle=1e-5, axial_force=3e-5, moment=2e-5),
     # Euler: relative error of P_cr, max |rx - x (1 - P/EA)| of the straight state [m]
     # 16 elements; measured 3.06e-6 (1.0e-6 of it the extensibility), 1e-16
     "euler_pinned": dict(critical=5e-6, straight=1e-10),
@@ -75,19 +82,29 @@ def check_tip_moment(scene, nodes, profile, summary, tol):
     error = np.hypot(nodes["rx"] - R * np.sin(x / R), nodes["ry"] - R * (1.0 - np.cos(x / R)))
     assert error.max() < tol["position"]
     assert abs(wrap(tip_angle(nodes) - M * L / EI)) < tol["angle"]
-    assert np.max(np.abs(profile["bending_moment"] / M - 1.0)) < tol["moment"]
-    assert np.max(np.abs(profile["axial_force"])) / EA < tol["strain"]
+    assert np.max(np.abs(profile["bending_moment_strain"] / M - 1.0)) < tol["moment"]
+    assert np.max(np.abs(profile["axial_force_strain"])) / EA < tol["strain"]
+    assert np.max(np.abs(profile["bending_moment"] / M - 1.0)) < tol["recovered"]
+    assert np.max(np.abs(profile["axial_force"])) / EA < tol["recovered"]
 
 
 def check_tip_load(scene, nodes, profile, summary, tol):
-    """Tip of the elastica for k = P L^2 / EI (force (0, -P) at the tip)."""
+    """Tip of the elastica for k = P L^2 / EI (force (0, -P) at the tip); the axial force
+    P sin psi (psi the tangent's angle below the horizontal) and the moment of the tip load
+    about each section, -P (rx(L) - rx), along the belt."""
     EI, L = scene["belt"]["EI"], belt_length(scene)
     fx, fy = scene["load"][0]["force"]
     assert fx == 0.0 and fy < 0.0
-    u, v, alpha = tip_load_exact(-fy * L**2 / EI)
+    k = -fy * L**2 / EI
+    u, v, alpha = tip_load_exact(k)
     assert abs((L - nodes["rx"][-1]) / L - u) < tol["displacement"]
     assert abs(-nodes["ry"][-1] / L - v) < tol["displacement"]
     assert abs(-tip_angle(nodes) - alpha) < tol["angle"]
+    N = profile["axial_force"]
+    assert np.max(np.abs(N)) <= 1.1 * -fy
+    assert np.max(np.abs(N + fy * tip_load_axial_force(k, profile["x"] / L))) < tol["axial_force"]
+    assert np.max(np.abs(profile["bending_moment"] - fy * (profile["rx"][-1] - profile["rx"]))) \
+        < tol["moment"]
 
 
 def check_euler(scene, nodes, profile, summary, tol):

@@ -95,7 +95,7 @@ def test_moving_string_sag_example(tmp_path):
     assert profile["rx"][mid] == pytest.approx(SAG_MID_RX, abs=1e-9)
     assert profile["axial_force"][mid] == pytest.approx(SAG_MID_FORCE, rel=1e-5)
     assert profile["speed"][mid] == pytest.approx(SAG_MID_SPEED, rel=1e-6)
-    eps = profile["axial_force"] / EA
+    eps = profile["axial_force_strain"] / EA                  # the stretch of the element
     assert np.allclose(profile["speed"], 10.0 * (1 + eps), rtol=1e-9)
     # the sag is the lowest point and the shape is symmetric
     assert profile["ry"].min() == pytest.approx(SAG_MID, rel=1e-6)

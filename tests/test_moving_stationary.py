@@ -254,13 +254,20 @@ def test_spinning_ring_stretches_uniformly(v0):
 
     eps = rhoA * v0**2 / (EA_ring - rhoA * v0**2)
     N = rhoA * v0**2 * (1 + eps)
-    ripple = np.abs(f0["axial_force"]).max()
+    ripple = np.abs(f0["axial_force_strain"]).max()
     assert ripple < 0.03
-    assert np.abs(f["axial_force"] - N).max() < 1.2 * ripple
+    assert np.abs(f["axial_force_strain"] - N).max() < 1.2 * ripple
     # the mean of the ripple is not zero (7.5e-4 N at v0 = 0): allow twice that
-    assert abs(np.mean(f["axial_force"]) - N) < 2 * abs(np.mean(f0["axial_force"])) + 1e-6 * N
+    assert abs(np.mean(f["axial_force_strain"]) - N) < (2 * abs(np.mean(f0["axial_force_strain"]))
+                                                        + 1e-6 * N)
+    # the force of element equilibrium has no ripple: round-off at rest (measured 7e-12 N),
+    # 1.0e-5 N at speed (the density of the transport term rhoA v0^2 r'' jumps at the nodes,
+    # and is taken continuous at the supports' nodes)
+    assert np.abs(f0["axial_force"]).max() < 1e-9 * EA_ring
+    assert np.abs(f["axial_force"] - N).max() < 2e-5 * N
     radius = np.hypot(f["rx"], f["ry"])
     assert np.abs(radius / (R * (1 + eps)) - 1).max() < 2e-6
-    assert np.abs(f["bending_moment"]).max() < 1.01 * np.abs(f0["bending_moment"]).max() + 1e-9
+    assert np.abs(f["bending_moment_strain"]).max() < (
+        1.01 * np.abs(f0["bending_moment_strain"]).max() + 1e-9)
     assert np.allclose(f["speed"], v0 * (1 + eps), rtol=1e-5)
     assert min(path.eigenvalues) > 0.0                     # subcritical all the way

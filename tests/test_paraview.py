@@ -21,7 +21,8 @@ from vtkmodules.vtkCommonCore import vtkDataArray  # noqa: E402
 ROOT = Path(__file__).resolve().parents[1]
 DRIVE = ROOT / "examples" / "paper_belt_drive_ale.toml"
 BELT_FIELDS = ("x", "displacement", "velocity", "speed", "axial_force", "bending_moment",
-               "curvature", "contact_pressure", "slip_velocity")
+               "axial_force_strain", "bending_moment_strain", "curvature", "contact_pressure",
+               "slip_velocity")
 PULLEY_FIELDS = ("pulley", "angle", "omega", "velocity")
 
 

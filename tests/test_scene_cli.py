@@ -117,7 +117,8 @@ def test_run_writes_the_contract_files(tmp_path, capsys):
     assert x.size == 5 and np.all(np.diff(x) > 0) and x[-1] == pytest.approx(2.0)
     with open(out / "profile.csv") as f:
         header = next(csv.reader(f))
-    assert header[:6] == ["x", "rx", "ry", "axial_force", "bending_moment", "curvature"]
+    assert header[:8] == ["x", "rx", "ry", "axial_force", "bending_moment", "curvature",
+                          "axial_force_strain", "bending_moment_strain"]
     vtu = meshio.read(out / "belt.vtu")
     assert vtu.points.shape[0] > 4 * 8
     assert "axial_force" in vtu.point_data

@@ -28,7 +28,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
-from scipy.special import ellipe, ellipeinc, ellipk, ellipkinc
+from scipy.special import ellipe, ellipeinc, ellipj, ellipk, ellipkinc
 
 from skfem_belt import (BeltMesh, BeltModel, NodalLoad, Section, Support, line, run,
                         solve_static)
@@ -61,16 +61,33 @@ def tip_load_exact(k):
     sqrt(2 sin alpha / k) L and v / L = 1 - 2 (E(p) - E(phi0, p)) / sqrt(k) (Bisshopp-Drucker).
     scipy's elliptic functions take the parameter m = p^2.
     """
-    def length(p):
-        phi0 = np.arcsin(1.0 / (np.sqrt(2.0) * p))
-        return ellipk(p * p) - ellipkinc(phi0, p * p)
-
-    p = brentq(lambda p: length(p) - np.sqrt(k), (1.0 + 1e-15) / np.sqrt(2.0), 1.0 - 1e-16,
-               xtol=1e-16, rtol=1e-15)
+    p = tip_load_modulus(k)
     m, phi0 = p * p, np.arcsin(1.0 / (np.sqrt(2.0) * p))
     alpha = np.arcsin(2.0 * m - 1.0)
     v = 1.0 - 2.0 * (ellipe(m) - ellipeinc(phi0, m)) / np.sqrt(k)
     return 1.0 - np.sqrt(2.0 * np.sin(alpha) / k), v, alpha
+
+
+def tip_load_axial_force(k, s):
+    """The same cantilever's axial force over the tip load, N / P = sin psi, at s = x / L:
+    along the belt the substitution above gives sqrt(k) s = F(phi, p) - F(phi0, p), so that
+    sin phi = sn(F(phi0, p) + sqrt(k) s) and sin psi = 2 p^2 sn^2 - 1 (0 at the clamp, sin
+    alpha at the tip)."""
+    p = tip_load_modulus(k)
+    m = p * p
+    sn = ellipj(ellipkinc(np.arcsin(1.0 / (np.sqrt(2.0) * p)), m) + np.sqrt(k) * np.asarray(s),
+                m)[0]
+    return 2.0 * m * sn**2 - 1.0
+
+
+def tip_load_modulus(k):
+    """p of ``tip_load_exact``: the root of sqrt(k) = K(p) - F(phi0, p)."""
+    def length(p):
+        phi0 = np.arcsin(1.0 / (np.sqrt(2.0) * p))
+        return ellipk(p * p) - ellipkinc(phi0, p * p)
+
+    return brentq(lambda p: length(p) - np.sqrt(k), (1.0 + 1e-15) / np.sqrt(2.0), 1.0 - 1e-16,
+                  xtol=1e-16, rtol=1e-15)
 
 
 def tip_load_shooting(k):
@@ -244,15 +261,21 @@ def test_tip_moment_circle(case):
 
 @pytest.mark.parametrize("case", PHIS)
 def test_tip_moment_stress_resultants(case):
-    """Bending moment = M along the belt (pointwise O(h^2)); axial force -> 0 like h^4."""
+    """Bending moment = M along the belt: recovered from element equilibrium exactly (no
+    distributed load, so every element's end moments are M), from the curvature pointwise
+    O(h^2); axial force 0: recovered exactly, from the strain -> 0 like h^4."""
     phi = PHIS[case]
     M = phi * EI / L
     moment_errors, strains = [], []
     for n in MESHES:
         mesh, model, q = tip_moment_solution(phi, n)
         f = model.fields(q, mesh.sample(8))
-        moment_errors.append(np.max(np.abs(f["bending_moment"] - M)) / M)
-        strains.append(np.max(np.abs(f["axial_force"])) / EA)
+        # round-off: of nodal forces that cancel terms of size EA eps (EA = 1e7 N); measured
+        # up to 2.8e-11 M and 1.1e-7 M / L
+        assert np.max(np.abs(f["bending_moment"] - M)) < 1e-9 * M
+        assert np.max(np.abs(f["axial_force"])) < 1e-6 * M / L
+        moment_errors.append(np.max(np.abs(f["bending_moment_strain"] - M)) / M)
+        strains.append(np.max(np.abs(f["axial_force_strain"])) / EA)
     # M = EI K needs second derivatives of the cubic: pointwise O(h^2).  Measured at 64
     # elements 5.0e-5, 2.0e-4, 8.0e-4 of M; orders 2.00 +- 0.03 over 8-16-32-64.
     assert moment_errors[-1] < 2e-3

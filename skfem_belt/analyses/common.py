@@ -17,7 +17,8 @@ from ..output import atomic, scene_parts, write_csv, write_json, write_parts
 from ..solvers.newton import NewtonSettings
 from ..terms import Accumulator
 
-PROFILE_COLUMNS = ("x", "rx", "ry", "axial_force", "bending_moment", "curvature")
+PROFILE_COLUMNS = ("x", "rx", "ry", "axial_force", "bending_moment", "curvature",
+                   "axial_force_strain", "bending_moment_strain")
 
 
 @dataclass

@@ -161,9 +161,10 @@ class Recorder:
         row["belt_angular_momentum"] = self.model.angular_momentum(q_full, v_full, t)
         row["tangential_displacement"] = self.model.tangential_displacement(q_full)
         row.update(self.model.term_history(q_full, v_full, t))
-        for name, x, quantities in self.probes:
-            f = self.model.fields(q_full, np.array([x]), v_full, t)
-            row.update({f"{name}.{qty}": f[qty][0] for qty in quantities})
+        if self.probes:                 # one evaluation for all: the forces' recovery is global
+            f = self.model.fields(q_full, np.array([x for _, x, _ in self.probes]), v_full, t)
+            for k, (name, _, quantities) in enumerate(self.probes):
+                row.update({f"{name}.{qty}": f[qty][k] for qty in quantities})
         return row
 
     def __call__(self, step):
