@@ -26,7 +26,8 @@ DESCRIPTION = """Axially moving belts with ANCF cable elements on scikit-fem.
 
 Scene files are TOML, SI units throughout.  Every run writes into its output folder:
 summary.json, nodes.csv (x,rx,ry,drx,dry), profile.csv (x,rx,ry,axial_force,bending_moment,
-curvature,axial_force_strain,bending_moment_strain), belt.vtu (ParaView) and state.npz; a dynamic run also history.csv and belt.pvd.
+curvature,axial_force_strain,bending_moment_strain), belt.vtu (ParaView) and state.npz; a
+dynamic run also history.csv and belt.pvd.
 The output folder starts empty: an earlier skfem-belt output there is cleared, a folder
 with anything else is refused unless --force.  The scene format:
 """

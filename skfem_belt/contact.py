@@ -260,15 +260,52 @@ class RollContact(Term):
         return np.bincount(pulley, minlength=self.n_pulleys)
 
     def report(self, model, q_full, v_full, t, v0, conditions=None):
-        """Per pulley: belt torque and force on it; friction power; active points."""
+        """Per pulley: belt torque and force on it, the deepest penetration -g of a contact
+        point [m]; friction power; active points."""
         point, pulley, out, _ = self._evaluate(q_full, v_full, t, v0, conditions)
         torque = -np.bincount(pulley, weights=out[:, kernel.MOMENT], minlength=self.n_pulleys)
         force = -np.stack([np.bincount(pulley, weights=out[:, col], minlength=self.n_pulleys)
                            for col in (kernel.FORCE_X, kernel.FORCE_Y)], axis=1)
-        return {"torque": torque, "force": force,
+        penetration = np.zeros(self.n_pulleys)
+        np.maximum.at(penetration, pulley, -out[:, kernel.GAP])
+        return {"torque": torque, "force": force, "penetration": penetration,
                 "friction_power": float(np.sum(out[:, kernel.FRICTION_POWER])),
                 "active": int(point.size),
                 "slipping": int(np.sum(out[:, kernel.BRANCH] >= self.SLIP_FORWARD))}
+
+    def friction_report(self, model, q_full, v_full, t, v0):
+        """Per pulley, what the friction law does in the state: ``normal`` the normal force
+        sum |F_N| [N]; ``normal_friction`` the friction's part along the roll's normal, sum
+        F_T . n_roll [N] (the vector law's, from the rate of penetration in eq 49; negative:
+        pressing the belt in, so that the penalty carries more than the contact force);
+        ``stick_slip`` the size of the mean slip rate (v_roll - v_c) . t_roll [m/s] of the
+        sticking points, weighted by their normal force and by how far their friction is
+        from the Coulomb bound (0 without sticking points): the regularised stick law's
+        creep, traction / c_cT, where it moves the whole adhesion arc and with it the
+        pulley's speed; the slip rates' oscillation from contact point to contact point (the
+        element's parasitic strain) mostly averages out."""
+        point, pulley, out, _ = self._evaluate(q_full, v_full, t, v0)
+        normal = self.c_c * self.area[point] * (-out[:, kernel.GAP])
+        # F = (|F_N| + F_T . n) n + (F_T . t) t: its normal part from |F| and the friction's
+        # tangential part (the normal part stays outwards: F_T . n > -|F_N| in any state
+        # that holds the belt off the pulley's centre)
+        along = np.sqrt(np.maximum(np.hypot(out[:, kernel.FORCE_X], out[:, kernel.FORCE_Y])**2
+                                   - out[:, kernel.FRICTION]**2, 0.0))
+        stick = out[:, kernel.BRANCH] == self.STICK
+
+        def per_pulley(weights):
+            return np.bincount(pulley, weights=weights, minlength=self.n_pulleys)
+
+        # the points far from the Coulomb bound count most: the adhesion arc's, not those
+        # about to slip, whose slip is the transition's own
+        reserve = np.clip(1.0 - np.abs(out[:, kernel.FRICTION])
+                          / np.maximum(self.mu * normal, 1e-300), 0.0, 1.0)
+        weight = np.where(stick, normal * reserve, 0.0)
+        sticking = per_pulley(weight)
+        creep = np.abs(per_pulley(weight * out[:, kernel.SLIP_RATE]))
+        return {"normal": per_pulley(normal), "normal_friction": per_pulley(along - normal),
+                "stick_slip": np.divide(creep, sticking, out=np.zeros(self.n_pulleys),
+                                        where=sticking > 0.0)}
 
     def rolling_rates(self, model, s):
         """Angular velocities at which the free pulleys would roll with the belt without slip
@@ -289,7 +326,8 @@ class RollContact(Term):
     def history(self, model, q_full, v_full, t):
         """<name>.torque (the belt's on the pulley) [N m], <name>.force_x/_y [N], and powers [W]:
         drive_power (into driven pulleys, -torque omega), shift_power (by the centre motions),
-        friction_power (dissipated, F_T . (v_roll - v_c) >= 0); contact and slipping points."""
+        friction_power (dissipated, F_T . (v_roll - v_c) >= 0); contact and slipping points;
+        max_penetration [m], the deepest penetration of a contact point into any pulley."""
         report = self.report(model, q_full, v_full, t, model.speed(t)[0])
         state = self.pulleys.state(q_full, v_full, t)
         out = {}
@@ -301,7 +339,8 @@ class RollContact(Term):
                 drive -= report["torque"][k] * state.omega[k]
             shift -= report["force"][k] @ state.center_velocity[k]
         out.update(drive_power=drive, shift_power=shift, friction_power=report["friction_power"],
-                   contact_points=report["active"], slipping_points=report["slipping"])
+                   contact_points=report["active"], slipping_points=report["slipping"],
+                   max_penetration=float(report["penetration"].max(initial=0.0)))
         return out
 
     def fields(self, model, q_full, x, t=None, v_full=None, v0=None):

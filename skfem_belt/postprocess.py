@@ -68,9 +68,9 @@ def fields(model, q_full, x, v_full=None, t=None, v0=None):
     """Centreline quantities at reference arc lengths x (arrays of len(x)).
 
     rx, ry [m]; axial_force N [N] and bending_moment M [N m]: the section's stress
-    resultants recovered from element equilibrium (``recovery``); axial_force_strain N = EA eps [N] and bending_moment_strain
-    M = EI (K - K0) [N m]: of the strain at the point (the element's parasitic oscillation in
-    N); curvature K (material curvature, eq 36) [1/m]; strain eps (eq 35); velocity: the
+    resultants recovered from element equilibrium (``recovery``); axial_force_strain
+    N = EA eps [N] and bending_moment_strain M = EI (K - K0) [N m]: of the strain at the
+    point (the element's parasitic oscillation in N); curvature K (material curvature, eq 36) [1/m]; strain eps (eq 35); velocity: the
     material velocity r_t + v0 r' (eq 6), (2, len(x)) [m/s]; speed: its magnitude [m/s].
     """
     r, d1, d2 = model.mesh.evaluate(q_full[:model.n_belt], x)

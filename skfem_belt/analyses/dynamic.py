@@ -132,6 +132,7 @@ class Recorder:
         self.frames.mkdir(exist_ok=True)
         self.series = PvdSeries(out / "belt.pvd")
         self.history = HistoryObserver(self.row)
+        self.penetration = diagnostics.PenetrationWatch(model)
         self.history_csv = None
         self.last_row = None
         self.steps = 0
@@ -181,6 +182,7 @@ class Recorder:
     def _record(self, step, history, frame):
         if history:
             row = self.history.record(step)
+            self.penetration(step, row)
             if self.history_csv is None:
                 self.history_csv = CsvAppender(self.out / "history.csv", self.history.columns)
             self.history_csv.append(row)
@@ -221,6 +223,11 @@ class Recorder:
             for row in rows:
                 self.history_csv.append(dict(zip(columns, row)))
             self.last_row = rows[-1][columns.index("t")]
+            if "max_penetration" in columns:
+                depth = self.history["max_penetration"]
+                if depth.max() > 0.0:
+                    self.penetration.resume(float(depth.max()),
+                                            float(self.history["t"][np.argmax(depth)]))
 
     def frame(self, t, q_full, v_full):
         parts = scene_parts(self.model, q_full, v_full, t, self.points)
@@ -339,8 +346,13 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
                                      + (landings.warnings(watch.ranges()[DISPLACEMENT])
                                         if landings is not None else [])
                                      + (contact_watch.warnings() if contact_watch else [])
+                                     + recorder.penetration.warnings()
+                                     + diagnostics.steady_window(model, recorder.history,
+                                                                 q_full)
                                      + diagnostics.at_state(model, q_full, v_full, last.t,
                                                             model.speed(last.t)[0]))})
+    if model.term_of(RollContact) is not None:
+        summary.update(recorder.penetration.summary())
     if failure:
         summary["error"] = failure
     summary["interrupted"] = interrupted

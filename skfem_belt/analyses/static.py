@@ -60,7 +60,10 @@ def run_static(scene, model, out=None, progress=None):
         summary["adapt"] = adapted.summary(AdaptSettings.of(scene))
         summary["warnings"] += warn([adapted.warning] if adapted.warning else [])
     summary["warnings"] += warn(diagnostics.at_start(model, model.expand(model.initial()))
-                                + ([] if failure else diagnostics.at_state(model, q)))
+                                + ([] if failure else diagnostics.at_state(model, q,
+                                                                           rolling=False)))
+    if not failure:
+        summary.update(diagnostics.penetration_summary(model, q))
     summary["wall_time_s"] = clock.elapsed
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q)

@@ -404,6 +404,8 @@ def run_stationary(scene, model, out=None, progress=None):
                                 + diagnostics.at_start(model, model.expand(model.initial()))
                                 + ([] if failure else diagnostics.at_state(
                                     model, q_full, v_full, None, summary["v0"])))
+    if not failure:
+        summary.update(diagnostics.penetration_summary(model, q_full, v_full, summary["v0"]))
     summary["scene"] = scene.data
     nodes, profile = write_state(out, scene, model, q_full, v_full, v0=summary["v0"],
                                  extra_columns=("speed",))
