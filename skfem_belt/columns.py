@@ -76,19 +76,57 @@ COLUMNS = (
     C("<pulley>.omega", "rad/s", "angular velocity of the pulley (sweep: at the end)",
       "counter-clockwise > 0", (HISTORY, SWEEP), "angular velocity omega"),
     C("<pulley>.torque", "N m", "torque of the belt's contact forces on the pulley about its "
-      "centre (sweep: at the end)", "counter-clockwise > 0", (HISTORY, SWEEP)),
-    C("<pulley>.force_x", "N", "x component of the belt's contact force on the pulley", "",
+      "centre, as the time scheme applied it over the step that ends at t (at its stage; "
+      "sweep: at the end)", "counter-clockwise > 0", (HISTORY, SWEEP)),
+    C("<pulley>.force_x", "N", "x component of the belt's contact force on the pulley, at the "
+      "step's stage", "", (HISTORY,)),
+    C("<pulley>.force_y", "N", "y component of the belt's contact force on the pulley, at the "
+      "step's stage", "", (HISTORY,)),
+    C("<pulley>.torque_end", "N m", "the belt's torque on the pulley in the state at t "
+      "(sampled: aliases where the contact rings near the step's frequency)",
+      "counter-clockwise > 0", (HISTORY,)),
+    C("<pulley>.force_x_end", "N", "x of the belt's force on the pulley in the state at t", "",
       (HISTORY,)),
-    C("<pulley>.force_y", "N", "y component of the belt's contact force on the pulley", "",
+    C("<pulley>.force_y_end", "N", "y of the belt's force on the pulley in the state at t", "",
       (HISTORY,)),
-    C("drive_power", "W", "power the driven (prescribed) pulleys put in, -torque omega",
-      "> 0: into the belt", (HISTORY,)),
-    C("load_power", "W", "power of the free pulleys' load torques and bearing damping",
-      "< 0: taken out of the drive", (HISTORY,)),
-    C("shift_power", "W", "power of the pulley centres' prescribed motion on the belt",
-      "> 0: into the belt", (HISTORY,)),
+    C("<pulley>.load_torque", "N m", "free pulley: the load torque T_load(t) sgn(omega) at the "
+      "step's stage", "opposes the rotation", (HISTORY,)),
+    C("<pulley>.damping_torque", "N m", "free pulley: the bearing damping's c omega at the "
+      "step's stage", "opposes the rotation", (HISTORY,)),
+    C("drive_power", "W", "power the driven (prescribed) pulleys put in, -torque omega, at the "
+      "step's stage", "> 0: into the belt", (HISTORY,)),
+    C("load_power", "W", "power of the free pulleys' load torques and bearing damping, "
+      "-(load_torque + damping_torque) omega", "< 0: taken out of the drive", (HISTORY,)),
+    C("shift_power", "W", "power of the pulley centres' prescribed motion on the belt, "
+      "-force . m_t", "> 0: into the belt", (HISTORY,)),
     C("friction_power", "W", "power dissipated by contact friction, F_T . (v_roll - v_c)",
       ">= 0", (HISTORY,)),
+    C("transport_energy", "J", "transport elements: 1/2 q_t . M q_t (the mesh points' "
+      "kinetic energy, which the discrete equations balance) minus kinetic_energy", "",
+      (HISTORY,)),
+    C("drive_work", "J", "work of the driven pulleys since t = 0, -torque dtheta per step",
+      "> 0: into the belt", (HISTORY,)),
+    C("shift_work", "J", "work of the pulley centres' prescribed motion, -force . dm per step",
+      "> 0: into the belt", (HISTORY,)),
+    C("load_work", "J", "work of the free pulleys' load torques, -load_torque dtheta per step",
+      "<= 0: against the rotation", (HISTORY,)),
+    C("damping_work", "J", "work of the bearing damping and of the belt's material damping",
+      "<= 0", (HISTORY,)),
+    C("friction_work", "J", "work of contact friction, -h F_T . (v_roll - v_c) per step",
+      "<= 0: dissipated", (HISTORY,)),
+    C("release_work", "J", "work of the change of the stress-free curvature (release_times): "
+      "V(q_bar, K0(t_n+1)) - V(q_bar, K0(t_n)) per step", "> 0: into the belt", (HISTORY,)),
+    C("transport_work", "J", "transport elements: work of the transport terms (eq 30) and of "
+      "friction in the material's transport through the mesh, -h F_T . v0 p_c'", "",
+      (HISTORY,)),
+    C("<term>_work", "J", "work of a user's term without an energy, -f . dq per step",
+      "> 0: into the belt", (HISTORY,)),
+    C("numerical_work", "J", "what the time scheme itself adds or dissipates, dT - M a_bar . "
+      "dq + dV - f(q_bar) . dq per step, from the scheme's own quantities", "> 0: added",
+      (HISTORY,)),
+    C("max_penetration", "m", "deepest penetration of the belt's contact surface into any "
+      "pulley (summary: over the run, with max_penetration_at {pulley, t})", ">= 0",
+      (HISTORY, SUMMARY, SWEEP)),
     C("contact_points", "-", "contact points touching a pulley", "", (HISTORY,)),
     C("slipping_points", "-", "contact points slipping on a pulley", "", (HISTORY,)),
     C("<probe>.<quantity>", "<quantity>", "a [[probe]]'s quantity at its point", "as the "
@@ -104,10 +142,15 @@ COLUMNS = (
     C("velocity", "m/s", "material velocity r_t + v0 r' (vector, eq 48; pulleys: rigid-body "
       "velocity of the rim and spoke)", "", (BELT_VTU, PULLEYS_VTU)),
     C("speed", "m/s", "belt (material) speed, |r_t + v0 r'|", ">= 0", FIELDS, "belt speed"),
-    C("axial_force", "N", "axial force N = EA eps (eq 35)", "> 0: tension", FIELDS,
-      "axial force"),
-    C("bending_moment", "N m", "bending moment M = EI (K - K0)", "> 0: bends counter-clockwise "
-      "along x", FIELDS, "bending moment"),
+    C("axial_force", "N", "axial force N, recovered from each element's equilibrium (its "
+      "end forces; skfem_belt/recovery.py)", "> 0: tension", FIELDS, "axial force"),
+    C("bending_moment", "N m", "bending moment M, recovered from each element's equilibrium",
+      "> 0: bends counter-clockwise along x", FIELDS, "bending moment"),
+    C("axial_force_strain", "N", "EA eps at the point (eq 35; carries the element's parasitic "
+      "oscillation of the strain under bending)", "> 0: tension", FIELDS,
+      "axial force EA eps"),
+    C("bending_moment_strain", "N m", "EI (K - K0) at the point", "> 0: bends "
+      "counter-clockwise along x", FIELDS, "bending moment EI (K - K0)"),
     C("curvature", "1/m", "material curvature K = r' x r'' / |r'|^2 (eq 36)", "> 0: turns "
       "counter-clockwise along x", FIELDS, "curvature K"),
     C("contact_pressure", "Pa", "c_c max(-gap, 0) against the pulley penetrated deepest "
@@ -177,6 +220,11 @@ COLUMNS = (
       (SUMMARY, SWEEP)),
     C("pulleys", "-", "per pulley: omega [rad/s] and torque [N m] of the steady state", "",
       (SUMMARY,)),
+    C("balance", "-", "dynamic runs: the final energies and works [J], energy_change_J, "
+      "input_work_J (the positive works), residual_J and residual_share (Newton's leftover "
+      "R . dq), numerical_share (numerical_work / input)", "", (SUMMARY,)),
+    C("max_penetration_at", "-", "where the deepest penetration was: the pulley's name and "
+      "(dynamic) the time t [s]", "", (SUMMARY,)),
     C("gauge_force", "N", "force of the gauge spring that fixes the loop's position", "",
       (SUMMARY, SWEEP)),
     C("speeds", "-", "per transport speed v0 its stability", "", (SUMMARY,)),

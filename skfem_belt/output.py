@@ -125,7 +125,8 @@ def belt_mesh(model, q_full, v_full=None, t=None, points_per_element=16, v0=None
     point_data = {"x": x, "displacement": _vectors(r - reference),
                   "velocity": _vectors(f["velocity"])}
     point_data.update({name: f[name] for name in
-                       ("speed", "axial_force", "bending_moment", "curvature")})
+                       ("speed", "axial_force", "bending_moment", "curvature",
+                        "axial_force_strain", "bending_moment_strain")})
     point_data.update(model.term_fields(q_full, x, t, v_full, v0))
     return meshio.Mesh(_vectors(r), [("line", _lines(x.size, mesh.closed))],
                        point_data=point_data)

@@ -136,6 +136,7 @@ class Recorder:
         self.frames.mkdir(exist_ok=True)
         self.series = PvdSeries(out / "belt.pvd")
         self.history = HistoryObserver(self.row)
+        self.penetration = diagnostics.PenetrationWatch(model)
         self.history_csv = None
         self.last_row = None
         self.steps = 0
@@ -170,9 +171,10 @@ class Recorder:
         # state's own at the start): what the scheme applied over the step
         row.update(self.balance.applied)
         row.update(self.balance.works)
-        for name, x, quantities in self.probes:
-            f = self.model.fields(q_full, np.array([x]), v_full, t)
-            row.update({f"{name}.{qty}": f[qty][0] for qty in quantities})
+        if self.probes:                 # one evaluation for all: the forces' recovery is global
+            f = self.model.fields(q_full, np.array([x for _, x, _ in self.probes]), v_full, t)
+            for k, (name, _, quantities) in enumerate(self.probes):
+                row.update({f"{name}.{qty}": f[qty][k] for qty in quantities})
         return row
 
     def frame_times(self, t_end):
@@ -202,6 +204,7 @@ class Recorder:
     def _record(self, step, history, frame):
         if history:
             row = self.history.record(step)
+            self.penetration(step, row)
             if self.history_csv is None:
                 self.history_csv = CsvAppender(self.out / "history.csv", self.history.columns)
             self.history_csv.append(row)
@@ -242,6 +245,11 @@ class Recorder:
             for row in rows:
                 self.history_csv.append(dict(zip(columns, row)))
             self.last_row = rows[-1][columns.index("t")]
+            if "max_penetration" in columns:
+                depth = self.history["max_penetration"]
+                if depth.max() > 0.0:
+                    self.penetration.resume(float(depth.max()),
+                                            float(self.history["t"][np.argmax(depth)]))
 
     def frame(self, t, q_full, v_full):
         parts = scene_parts(self.model, q_full, v_full, t, self.points)
@@ -373,12 +381,17 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
                                      + (landings.warnings(watch.ranges()[DISPLACEMENT])
                                         if landings is not None else [])
                                      + (contact_watch.warnings() if contact_watch else [])
+                                     + recorder.penetration.warnings()
+                                     + diagnostics.steady_window(model, recorder.history,
+                                                                 q_full)
                                      + diagnostics.at_state(model, q_full, v_full, last.t,
                                                             model.speed(last.t)[0])
                                      + (balance.warnings() if balance is not None else []))})
     if balance is not None:
         summary["balance"] = balance.summary(
             {f"{k}_energy": v for k, v in model.energies(q_full, v_full, last.t).items()})
+    if model.term_of(RollContact) is not None:
+        summary.update(recorder.penetration.summary())
     if failure:
         summary["error"] = failure
     summary["interrupted"] = interrupted
