@@ -255,12 +255,18 @@ TERM = Table("term", "a user's own weak form as a model term (skfem_belt.FormTer
     "name": Key("string", "prefix of its history columns <name>.power and <name>_energy",
                 required=True),
     "force": Key("string", "generalised force, a scikit-fem LinearForm added to the internal "
-                 "forces (M q'' + f_int + f_term = f_ext); its w holds r, r0, rdot, x, h, t "
-                 "(0 in steady analyses), v0, EA, EI, rhoA and the parameters", required=True),
+                 "forces (M q'' + f_int + f_term = f_ext); its w holds r, r0, rdot (the velocity "
+                 "at a fixed mesh point), velocity (the material velocity r_t + v0 r'), "
+                 "acceleration (the material acceleration), x, h, t (0 in steady analyses), "
+                 "v0, EA, EI, rhoA and the parameters", required=True),
     "tangent": Key("string", "its derivative with respect to the DOFs, a BilinearForm "
-                   "(default: central differences of the force)"),
+                   "(default: exact, by complex steps of the force)"),
     "damping": Key("string", "its derivative with respect to the DOF velocities, a "
-                   "BilinearForm (default: central differences if the force reads rdot)"),
+                   "BilinearForm (default: exact, by complex steps of the force, if it reads "
+                   "rdot, velocity or acceleration)"),
+    "load": Key("bool", "an external load: statics steps it with the load factor, as gravity "
+                "and [[load]] (the force keeps the sign of f_term: a load along +y is "
+                "-q * v[1])", default=False),
     "energy": Key("string", "its energy, a scikit-fem Functional (history column "
                   "<name>_energy)", unit="J"),
     "parameters": Key("number_table", "numbers the forms read as w[\"k\"], e.g. { k = 1.0e4 }"),

@@ -28,8 +28,7 @@ from skfem_belt.mesh import BeltMesh
 from skfem_belt.schema import SceneError
 from skfem_belt.terms import Accumulator
 from skfem_belt.terms.batched import BasisBatch, ElementForm, NotBatchable
-from skfem_belt.terms.form_term import (FiniteDifferenceTangent, FormTerm, TangentMismatch,
-                                         TermError)
+from skfem_belt.terms.form_term import FormTerm, TangentMismatch, TermError
 
 try:
     import tomllib
@@ -172,8 +171,7 @@ def test_a_form_that_does_not_batch_falls_back_to_scikit_fem(form):
 
 
 def test_a_term_with_a_form_that_does_not_batch_says_so():
-    with pytest.warns(NotBatchable), warnings.catch_warnings():
-        warnings.simplefilter("ignore", FiniteDifferenceTangent)
+    with pytest.warns(NotBatchable):
         model = _model(FormTerm(elementwise_mean, name="odd", k=1.0))
     assert "scikit-fem loop for force" in _term(model).describe()
 
@@ -220,9 +218,7 @@ def _differences(model, term, q, v, wrt):
 
 
 def _check_tangents(term, rtol):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", FiniteDifferenceTangent)
-        model = _model(term)
+    model = _model(term)
     rng = np.random.default_rng(3)
     q = model.initial() + 0.02 * rng.standard_normal(model.n)
     v = rng.standard_normal(model.n)
@@ -249,8 +245,8 @@ def test_user_tangent_of_an_asymmetric_force():
 def test_a_tangent_that_is_not_the_derivative_is_reported(tangent, damping, role):
     """Rows and columns swapped (the layout trap), or the wrong form as damping."""
     force = shear_follower if damping is None else soft_dashpot
-    with pytest.warns(TangentMismatch, match=f'term "mine": {role} .* differs from central '
-                                             "differences of the force"):
+    with pytest.warns(TangentMismatch, match=f'term "mine": {role} .* differs from the '
+                                             "derivative of the force"):
         _model(FormTerm(force, tangent, damping, name="mine", c=5.0))
 
 
@@ -260,18 +256,43 @@ def test_user_tangent_and_damping_of_a_velocity_dependent_force():
     _check_tangents(term, 1e-7)
 
 
-def test_finite_difference_tangent_and_damping():
+def test_automatic_tangent_and_damping():
+    """Complex steps of the force: the hand-written derivatives to round-off, central
+    differences of the residual to their own error; check says so."""
     term = FormTerm(soft_dashpot, name="dashpot", c=40.0)
-    with pytest.warns(FiniteDifferenceTangent, match=r"16 force evaluations \(about .* ms\) "
-                                                     "per Jacobian"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                # no Python warning about it
         _model(term)
-    assert "tangent by central differences" in term.describe()
-    assert "damping by central differences" in term.describe()
-    _check_tangents(FormTerm(soft_dashpot, name="dashpot", c=40.0), 1e-6)
-    _check_tangents(FormTerm(cubic_foundation, name="cubic", k=1e3, k3=1e8), 1e-6)
-    _check_tangents(FormTerm(cubic_foundation, cubic_foundation_tangent, name="cubic", k=1e3,
-                             k3=1e8), 1e-7)
-    _check_tangents(FormTerm(shear_follower, name="follower", c=5e3), 1e-6)
+    assert "tangent automatic (complex steps of the force: exact)" in term.describe()
+    assert "damping automatic (complex steps" in term.describe()
+    _check_tangents(FormTerm(soft_dashpot, name="dashpot", c=40.0), 1e-7)
+    _check_tangents(FormTerm(cubic_foundation, name="cubic", k=1e3, k3=1e8), 1e-7)
+    _check_tangents(FormTerm(shear_follower, name="follower", c=5e3), 1e-7)
+    rng = np.random.default_rng(8)
+    for automatic, given in ((FormTerm(cubic_foundation, name="cubic", k=1e3, k3=1e8),
+                              FormTerm(cubic_foundation, cubic_foundation_tangent, name="cubic",
+                                       k=1e3, k3=1e8)),
+                             (FormTerm(soft_dashpot, name="dashpot", c=40.0),
+                              FormTerm(soft_dashpot, soft_dashpot_stiffness,
+                                       soft_dashpot_damping, name="dashpot", c=40.0))):
+        model = _model(automatic, given)
+        q = model.initial() + 0.02 * rng.standard_normal(model.n)
+        v = rng.standard_normal(model.n)
+        exact, hand = (_term_only(model, term, q, v)[1] for term in (automatic, given))
+        for kind in "KC":
+            scale = np.abs(hand[kind]).max()
+            assert np.abs(exact[kind] - hand[kind]).max() <= 1e-12 * scale, kind
+
+
+def test_a_force_that_is_not_complex_analytic_gets_central_differences():
+    @LinearForm
+    def abs_spring(v, w):
+        return w["k"] * np.abs(w.r[1] - w.r0[1]) * v[1]
+
+    term = FormTerm(abs_spring, name="abs", k=10.0)
+    _check_tangents(term, 1e-6)
+    assert "central differences of the force: approximate (the force is not " \
+           "complex-analytic" in term.describe()
 
 
 def test_power_and_energy_of_a_term():
@@ -485,5 +506,5 @@ def test_form_term_from_python_checks_its_arguments():
     with pytest.raises(TermError, match="name 'two words' must be a word"):
         FormTerm(cubic_foundation, name="two words", k=1.0, k3=0.0)
     with pytest.raises(TermError, match=r'^term "mine": force cubic_foundation raised '
-                                        r"KeyError: 'k3'$"):
+                                        r"KeyError: 'k3': the parameters given are k; w "):
         _model(FormTerm(cubic_foundation, cubic_foundation_tangent, name="mine", k=1.0))

@@ -3,6 +3,7 @@ import numpy as np
 
 from ..build import build_model
 from ..schema import SceneError
+from ..terms.form_term import TermFailure
 from .common import (AnalysisFailed, OutputFolderError, Result, RunInterrupted, check_output,
                      finish, output_path, prepare_output)
 from .dynamic import check_dynamic, run_dynamic
@@ -23,7 +24,10 @@ def check(scene, model):
     if kind in CHECKS:
         CHECKS[kind](scene, model)
     q, zero = model.initial(), np.zeros(model.n)
-    R, J = model.evaluate(q, zero, zero, 0.0 if kind == "dynamic" else None)
+    try:
+        R, J = model.evaluate(q, zero, zero, 0.0 if kind == "dynamic" else None)
+    except TermFailure as err:
+        raise SceneError(err.in_analysis(kind)) from None
     if not (np.all(np.isfinite(R)) and np.all(np.isfinite(J.data))):
         raise SceneError("the model's residual or tangent at the initial state is not finite "
                          "(check the material and contact values)")
@@ -48,16 +52,24 @@ def run(scene, out=None, progress=None, terms=(), force=False, resume=False, pai
     check_output(path, force, resume)                # before the model is built: fail fast
     model = build_model(scene, terms, **model_options)
     path = prepare_output(path, force, resume)
-    if kind in RESUMABLE:                 # stops cleanly after its current step by itself
-        return ANALYSES[kind](scene, model, path, progress, resume=resume, painter=painter)
     try:
+        if kind in RESUMABLE:             # stops cleanly after its current step by itself
+            return ANALYSES[kind](scene, model, path, progress, resume=resume, painter=painter)
         return ANALYSES[kind](scene, model, path, progress)
     except KeyboardInterrupt:
+        if kind in RESUMABLE:
+            raise
         # a static, stationary or modes solve keeps nothing worth resuming from: say so
         summary = {"kind": kind, "converged": False, "interrupted": True,
                    "error": "interrupted before the solve finished; no state was written",
                    "scene": scene.data}
         finish(path, Result(kind, False, summary, model, None, out=path))
+    except TermFailure as err:
+        # a user's form that raised before any state was accepted (a dynamic run keeps the
+        # steps it took: see ``dynamic``)
+        error = err.in_analysis(kind)
+        summary = {"kind": kind, "converged": False, "error": error, "scene": scene.data}
+        finish(path, Result(kind, False, summary, model, None, out=path), error)
 
 
 __all__ = ["ANALYSES", "AnalysisFailed", "OutputFolderError", "Result", "RunInterrupted", "check",

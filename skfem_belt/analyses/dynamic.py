@@ -21,6 +21,7 @@ from ..solvers.newton import SolverError, Work
 from ..solvers.oversized_steps import POSITION, RATE, OversizedSteps
 from ..solvers.schemes import Scheme
 from ..solvers.statics import solve_static
+from ..terms.form_term import TermFailure
 from .common import (Clock, OutputFolderError, Result, finish, load_state, newton_settings,
                      non_finite_message, save_state, stop_on_interrupt, warn, write_state)
 from .static import StaticProblem
@@ -134,6 +135,7 @@ class Recorder:
         self.history = HistoryObserver(self.row)
         self.history_csv = None
         self.last_row = None
+        self.accepted = None            # the last step observed (the initial state's first)
         self.steps = 0
         self.iterations = 0
         self.time_error_max = 0.0       # of the steps of this run (after a resume: since it)
@@ -167,6 +169,7 @@ class Recorder:
         return row
 
     def __call__(self, step):
+        self.accepted = step
         self.steps = index = self.offset + step.index
         self.iterations += step.iterations
         self.time_error_max = max(self.time_error_max, step.time_error)
@@ -322,6 +325,9 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
     except SolverError as err:
         failure = str(err)
         last = err.last if err.last is not None else last
+    except TermFailure as err:
+        failure = err.in_analysis("dynamic")
+        last = recorder.accepted or last
     finally:
         if last is not None:
             recorder.finish(last)

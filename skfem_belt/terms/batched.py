@@ -92,16 +92,22 @@ class BasisBatch:
                                               for count in (1, 2)})
         return field
 
-    def interpolate(self, *arrays):
-        """The fields of element-local DOF arrays (nel, 8) each, as ``basis.interpolate``
-        gives them for the global vectors they come from (with grad, hess, grad3); one field
-        for one array, else a list."""
+    def interpolate(self, *arrays, axes=()):
+        """The fields of element-local DOF arrays, as ``basis.interpolate`` gives them for the
+        global vectors they come from (with grad, hess, grad3); one field for one array, else a
+        list.  The arrays are (nel, 8), or (nel, 8, D) for D directions of each (complex steps,
+        ``complex_step``); ``axes`` are the batch axes the fields get before (nel, nq), whose
+        sizes multiply to D: () or (1,) or (1, 1) for (nel, 8), (1, D) for directions."""
         nel, nq = self.dx.shape
-        stacked = np.stack(arrays, axis=-1)                         # (nel, 8, fields)
-        rows = np.matmul(self._table, stacked).reshape(nel, self._rows, nq, len(arrays))
-        rows = np.ascontiguousarray(rows.transpose(3, 1, 0, 2))    # (fields, rows, nel, nq)
+        directions = arrays[0].shape[2:]
+        columns = len(arrays) * int(np.prod(directions))
+        stacked = np.stack(arrays, axis=2).reshape(nel, -1, columns)     # (nel, 8, fields D)
+        rows = np.matmul(self._table, stacked).reshape(
+            (nel, self._rows, nq, len(arrays)) + directions)
+        rows = np.ascontiguousarray(np.moveaxis(rows, (3, 1, 0, 2), (0, 1, -2, -1)))
+        tail = tuple(axes) + (nel, nq)
         fields = [DiscreteField(*(None if split is None else
-                                  field[split[0]:split[1]].reshape(split[2])
+                                  field[split[0]:split[1]].reshape(split[2][:-2] + tail)
                                   for split in self._split))
                   for field in rows]
         return fields[0] if len(fields) == 1 else fields

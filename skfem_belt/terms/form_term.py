@@ -4,37 +4,49 @@ The user writes scikit-fem forms on the belt's basis (numpy and ``skfem.helpers`
 ``skfem_belt.forms``); the term adds them to the model's residual with the sign convention of
 the equation of motion (paper eq 30 with the internal forces of eq 39)
 
-    M q_tt + f_int + f_term = f_ext,     f_term,i = int force(S_i, w) dx,
+    M q_tt + f_int + lambda f_term = f_ext,     f_term,i = int force(S_i, w) dx,
 
-so a force that resists a displacement (a foundation) is written with a plus sign.  The forms
-are evaluated for all basis functions at once (``batched``); their tangents come from the user
-or from central differences of the force.
+so a force that resists a displacement (a foundation) is written with a plus sign; lambda is the
+load factor of static load stepping for a term declared a ``load``, else 1.  The forms are
+evaluated for all basis functions at once (``batched``).  The derivatives of the force with
+respect to the DOFs, their velocities and accelerations come from the user's ``tangent`` and
+``damping`` forms where given, else from complex steps of the force (``complex_step``: exact to
+round-off, all in the same call of the force), or, for a force that is not complex-analytic
+(np.abs, ...), from central differences.
 """
 import importlib
 import importlib.util
 import numbers
-import time
 import warnings
 from pathlib import Path
 
 import numpy as np
 from skfem import BilinearForm, Functional, LinearForm
 from skfem.assembly.form.form import Form, FormExtraParams
+from skfem.element import DiscreteField
 
+from .. import complex_step
 from ..schema import SceneError
 from .base import Term
 from .batched import BasisBatch, ElementForm
 
-# names the forms find in w besides the term's parameters (x and h come from scikit-fem)
-FIELDS = ("r", "r0", "rdot", "x", "h", "t", "v0", "EA", "EI", "rhoA")
+# what the forms find in w besides the term's parameters (x and h come from scikit-fem)
+STATE = ("r", "rdot", "velocity", "acceleration")      # change with the state
+FIELDS = STATE + ("r0", "x", "h", "t", "v0", "EA", "EI", "rhoA")
 ROLES = {"force": LinearForm, "tangent": BilinearForm, "damping": BilinearForm,
          "energy": Functional}
+# the Jacobians (d/dq, d/dq_t, d/dq_tt): the user's form that may give one, the fields of w
+# through which the force depends on those DOF vectors
+KINDS = {"K": "tangent", "C": "damping", "M": None}
+DEPENDS = {"K": {"r", "velocity", "acceleration"}, "C": {"rdot", "velocity", "acceleration"},
+           "M": {"acceleration"}}
 
 # central differences: relative step eps^(1/3), the balance of truncation and round-off
 _STEP = np.finfo(float).eps ** (1.0 / 3.0)
-# a user's derivative further than this (relative) from central differences is reported
+# a derivative further than this (relative to its largest entry) from central differences is
+# not the force's: a user's form is reported, complex steps are given up for differences
 _MISMATCH = 1e-5
-_VELOCITY_SCALE = 1.0       # [1/s]: a DOF velocity of (DOF size) per second sets its step
+_RATE_SCALE = 1.0       # [1/s]: a DOF rate of (DOF size) per second sets its step
 
 
 class TermError(SceneError):
@@ -46,8 +58,17 @@ class TermError(SceneError):
         self.problem = problem
 
 
-class FiniteDifferenceTangent(UserWarning):
-    """A term whose tangent comes from finite differences of its force (and what that costs)."""
+class TermFailure(RuntimeError):
+    """A user's form that raised during a run: one line naming the term, the form, the time and
+    the exception; the analysis stops (no solver retries what the user's code does)."""
+
+    def __init__(self, problem, when):
+        super().__init__(f"{problem} ({when})")
+        self.problem, self.when = problem, when
+
+    def in_analysis(self, kind):
+        """The line with the analysis named: "... (at t = 0.1 s, dynamic analysis)"."""
+        return f"{self.problem} ({self.when}, {kind} analysis)"
 
 
 class TangentMismatch(UserWarning):
@@ -70,6 +91,15 @@ def _broadcasts(shape, target):
         return np.broadcast_shapes(shape, target) == target
     except ValueError:
         return False
+
+
+def _first_line(err):
+    text = str(err).splitlines()[0] if str(err) else ""
+    return f"{type(err).__name__}: {text}" if text else type(err).__name__
+
+
+def _when(t):
+    return "in a steady state" if t is None else f"at t = {t:.6g} s"
 
 
 class _ReadRecorder(FormExtraParams):
@@ -99,25 +129,32 @@ class FormTerm(Term):
     ----------
     force : LinearForm ``force(v, w)``, the generalised force f_term [N per unit of the DOF]
         added to the internal forces (M q_tt + f_int + f_term = f_ext)
-    tangent : BilinearForm ``tangent(u, v, w)``, d f_term / d q (u the DOF j, v the DOF i);
-        None: central differences of the force (costs 16 force evaluations per Jacobian)
-    damping : BilinearForm, d f_term / d q_t; None: central differences if the force reads
-        ``rdot``, else no velocity dependence
+    tangent : BilinearForm ``tangent(u, v, w)``, d f_term / d q (u the DOF j, v the DOF i),
+        including what ``velocity`` and ``acceleration`` contribute through v0 r';
+        None: exact, by complex steps of the force
+    damping : BilinearForm, d f_term / d q_t; None: exact, by complex steps of the force (if it
+        reads ``rdot``, ``velocity`` or ``acceleration``)
     name : prefix of the history columns ``<name>.power`` and ``<name>_energy``
     energy : Functional ``energy(w)``, the term's potential energy [J] (optional)
+    load : True: an external load, scaled by the load factor of static load stepping as
+        gravity and nodal loads are (its sign stays that of f_term: a load along +y is
+        ``-q * v[1]``); False: an internal force, always at full size
     parameters : numbers the forms read as ``w["k"]`` (each must be read by some form)
 
     The forms find in ``w``: ``r`` (current configuration, with grad, hess, grad3, as
-    ``basis.interpolate(q)`` gives it) [m], ``r0`` (reference configuration) [m], ``rdot``
-    (velocity at the mesh point) [m/s], ``x`` (reference arc length) [m], ``h`` (element
-    length) [m], ``t`` [s] (a steady evaluation, statics, stationary states and modes, passes
-    t = 0), ``v0`` (transport speed) [m/s], ``EA`` [N], ``EI`` [N m^2], ``rhoA`` [kg/m].
-    The force is not scaled by the load factor of static load stepping (it is an internal
-    force: write an external load as a ``[gravity]`` or ``[[load]]``).
+    ``basis.interpolate(q)`` gives it) [m]; ``r0`` (reference configuration) [m]; ``rdot``,
+    the velocity at a fixed mesh point, r_t [m/s]; ``velocity``, the material velocity of the
+    belt's point there, r_t + v0 r' [m/s] (v0 r' in a stationary state, 0 in statics, r_t with
+    the standard element); ``acceleration``, the material acceleration r_tt + 2 v0 r_t' +
+    v0^2 r'' + (dv0/dt) r' [m/s^2], with r_tt the time scheme's acceleration where it evaluates
+    the residual (v0^2 r'' in a stationary state; in modes, the derivative by q_tt gives the
+    mass matrix); ``x`` (reference arc length) [m]; ``h`` (element length) [m]; ``t`` [s] (a
+    steady evaluation, statics, stationary states and modes, passes t = 0); ``v0`` (transport
+    speed) [m/s]; ``EA`` [N], ``EI`` [N m^2], ``rhoA`` [kg/m].  ' is d/dx.
     """
 
     def __init__(self, force, tangent=None, damping=None, *, name="term", energy=None,
-                 **parameters):
+                 load=False, **parameters):
         super().__init__()
         self.name = name
         self.where = f'term "{name}"'
@@ -128,6 +165,9 @@ class FormTerm(Term):
             problem = (form is not None or role == "force") and form_problem(role, form)
             if problem:
                 raise self.error(f"{role} {problem}")
+        if not isinstance(load, bool):
+            raise self.error(f"load = {load!r} must be true or false")
+        self.load = load
         self.origins = {role: form.form.__name__ for role, form in self.forms.items()
                         if form is not None}
         for key, value in parameters.items():
@@ -137,7 +177,9 @@ class FormTerm(Term):
                     not np.isfinite(value):
                 raise self.error(f"parameter {key} = {value!r} must be a finite number")
         self.parameters = {k: float(v) for k, v in parameters.items()}
-        self.element, self.velocity_dependent = {}, False          # set up with the model
+        self.element, self.kinds, self.automatic = {}, (), ()        # set up with the model
+        self.reads = set(FIELDS)
+        self.exact, self.inexact_reason = True, None
 
     def error(self, problem):
         return TermError(self.where, problem)
@@ -156,20 +198,26 @@ class FormTerm(Term):
         # size of each local DOF: the element length for positions, 1 for slopes
         is_position = np.isin(mesh.element_dofs[:, 0], mesh.nodal_dofs[:2])
         self.dof_size = np.where(is_position[None, :], mesh.element_length[:, None], 1.0)
+        self.steps = complex_step.STEP * self.dof_size
+        self._seeded = {}
+        self._dx_over_steps = self.batch.dx[None] / self.steps.T[:, :, None]   # (8, nel, nq)
         self.element = {role: ElementForm(form, self.batch, f"{self.where} {role}")
                         for role, form in self.forms.items()
                         if form is not None and role != "energy"}
-        self._validate(model.reference)
-        if self.forms["tangent"] is None:
-            warnings.warn(f"{self.where}: no tangent form; the tangent comes from central "
-                          f"differences of the force, {self._cost(model.reference)} per "
-                          "Jacobian", FiniteDifferenceTangent, stacklevel=2)
+        # what the forms see besides the state, with one and two batch axes (made once)
+        self._w_constant = {count: FormExtraParams(self.batch.parameters(
+            dict(r0=self.r0, **self.constants), count)) for count in (1, 2)}
+        speed = model.speed(None)[0] if model.moving else 0.0
+        self._validate(model.reference, speed)
 
-    def _validate(self, q):
+    def _validate(self, q, v0):
         """Evaluate every form once on the reference configuration q; raise ``TermError`` on a
-        problem.  On a perturbed state too: batched against scikit-fem's assembly (else fall
-        back to it) and the user's derivatives against central differences (else warn)."""
-        w = self._w(q, np.zeros_like(q), 0.0, 0.0)
+        problem.  On a perturbed state at transport speed v0 too: batched against scikit-fem's
+        assembly (else fall back to it), complex steps against central differences (else these
+        are the automatic derivatives) and the user's derivatives against either (else
+        warn)."""
+        zero = np.zeros_like(q)
+        w = self._w(q, zero, zero, 0.0, 0.0, 0.0)
         reads = {role: self._probe(role, form, w) for role, form in self.forms.items()
                  if form is not None}
         read = set().union(*reads.values())
@@ -178,31 +226,46 @@ class FormTerm(Term):
             known = sorted(read & (set(FIELDS) | set(self.parameters)))
             raise self.error(f"parameter {unread[0]!r} is read by no form (they read "
                              f"{', '.join(known) or 'nothing of w'})")
-        self.velocity_dependent = "damping" in reads or "rdot" in reads["force"]
+        self.reads = read
+        self.kinds = tuple(kind for kind, role in KINDS.items()
+                           if reads["force"] & DEPENDS[kind] or role in self.element)
+        self.automatic = tuple(kind for kind in self.kinds if KINDS[kind] not in self.element)
         # a state where nothing vanishes shows a form that batches into other numbers
         n = np.arange(q.size)
         size = np.zeros(q.size)
         size[self.element_dofs] = self.dof_size
-        q_shaken, v_shaken = q + 1e-2 * size * np.sin(1.0 + n), 1e-2 * size * np.cos(n)
-        shaken = self._w(q_shaken, v_shaken, 0.0, 0.0)
+        shaken = (q + 1e-2 * size * np.sin(1.0 + n), 1e-2 * size * np.cos(n),
+                  1e-2 * size * np.cos(2.0 + n))
+        local = tuple(vector[self.element_dofs] for vector in shaken)
+        w_shaken = self._w(*shaken, 0.0, v0, 0.0)
         for element in self.element.values():
-            element.verify(w, shaken)
-        for role, key, vector, unit in (("tangent", "r", q_shaken, 1.0),
-                                        ("damping", "rdot", v_shaken, _VELOCITY_SCALE)):
-            if role in self.element:
-                self._compare_with_differences(role, shaken, key, vector, unit)
+            element.verify(w, w_shaken)
+        if not self.kinds:
+            return
+        differences = self._differences(local, 0.0, v0, 0.0, self.kinds)
+        if not self.element["force"].batched:
+            self._inexact("the force is not batched")
+        else:
+            exact = self._complex_steps(local, 0.0, v0, 0.0, self.kinds)[1]
+            wrong = [k for k in self.kinds if not complex_step.agrees(exact[k], differences[k],
+                                                                      _MISMATCH)]
+            if wrong:
+                self._inexact("the force is not complex-analytic: write |a| as sqrt(a**2) or "
+                              "sqrt(dot(a, a)), not np.abs or np.linalg.norm")
+            else:
+                differences = exact
+        given = self._given(self._state_w(local, 0.0, v0, 0.0, 2), self.kinds)
+        for kind, values in given.items():
+            if not complex_step.agrees(values, differences[kind], _MISMATCH):
+                role = KINDS[kind]
+                scale = max(np.abs(differences[kind]).max(), np.abs(values).max())
+                error = np.abs(values - differences[kind]).max() / scale
+                warnings.warn(f"{self.where}: {role} {self.origins[role]} differs from the "
+                              f"derivative of the force by {error:.1e} (relative to its largest "
+                              "entry)", TangentMismatch, stacklevel=4)
 
-    def _compare_with_differences(self, role, w, key, vector, unit):
-        """Warn if the user's ``role`` form is not the derivative of the force (a sign, a
-        factor, rows and columns swapped)."""
-        given = self.element[role](w)
-        expected = self._differences(w, key, vector[self.element_dofs], unit)
-        scale = max(np.abs(expected).max(), np.abs(given).max())
-        error = np.abs(given - expected).max() / scale if scale > 0.0 else 0.0
-        if not error <= _MISMATCH:
-            warnings.warn(f"{self.where}: {role} {self.origins[role]} differs from central "
-                          f"differences of the force by {error:.1e} (relative to its largest "
-                          "entry)", TangentMismatch, stacklevel=4)
+    def _inexact(self, reason):
+        self.exact, self.inexact_reason = False, reason
 
     def _probe(self, role, form, w):
         """Call the form as scikit-fem does (with one basis function), check what it returns;
@@ -215,9 +278,11 @@ class FormTerm(Term):
         try:
             with np.errstate(all="ignore"):         # a NaN or Inf is reported below
                 value = np.asarray(form.form(*args))
+        except (KeyError, AttributeError) as err:      # most likely a name not in w
+            raise self.error(f"{label} raised {_first_line(err)}: {self._given_names()}") \
+                from None
         except Exception as err:                  # the user's code: any error is reported
-            first = str(err).splitlines()[0] if str(err) else ""
-            raise self.error(f"{label} raised {type(err).__name__}: {first}") from None
+            raise self.error(f"{label} raised {_first_line(err)}") from None
         shape = self.batch.dx.shape
         if not _broadcasts(value.shape, shape):
             raise self.error(f"{label} returns shape {value.shape}; a form returns one number "
@@ -226,64 +291,174 @@ class FormTerm(Term):
             raise self.error(f"{label} returns NaN or Inf on the reference configuration")
         return recorder.read
 
-    def _cost(self, q):
-        """What the finite-difference tangent costs, measured on one force evaluation."""
-        w = self._w(q, np.zeros_like(q), 0.0, 0.0)
-        start = time.perf_counter()
-        self.element["force"](w)
-        milliseconds = 1e3 * (time.perf_counter() - start)
-        return f"16 force evaluations (about {16 * milliseconds:.2g} ms)"
+    def _given_names(self):
+        parameters = ", ".join(self.parameters) or "none"
+        return f"the parameters given are {parameters}; w also holds {', '.join(FIELDS)}"
 
     # ---- evaluation -----------------------------------------------------------------------------
 
-    def _w(self, q, v, t, v0):
-        """What the forms see, for full (or belt) DOF vectors q and v."""
-        r, rdot = self.batch.interpolate(q[self.element_dofs], v[self.element_dofs])
-        return dict(r=r, r0=self.r0, rdot=rdot, t=0.0 if t is None else float(t),
-                    v0=float(v0), **self.constants)
+    def _w(self, q, v, a, t, v0, dv0):
+        """What the forms see (no batch axes), for full (or belt) DOF vectors q, v, a."""
+        local = (q[self.element_dofs], v[self.element_dofs], a[self.element_dofs])
+        return self._plain_w(local, t, v0, dv0)
+
+    def _plain_w(self, local, t, v0, dv0):
+        return dict(r0=self.r0, **self._state(local, t, v0, dv0, ()), **self.constants)
+
+    def _state_w(self, local, t, v0, dv0, count, kinds=()):
+        """``w`` with ``count`` batch axes for element-local (q, v, a) (nel, 8) each; with
+        ``kinds``, complex with a step along every DOF of the vectors they differentiate by
+        (``complex_step``) on the second batch axis, in blocks of 8 directions."""
+        w = FormExtraParams(self._w_constant[count])
+        w.update(self._state(local, t, v0, dv0, (1,) * count, kinds))
+        return w
+
+    def _state(self, local, t, v0, dv0, axes, kinds=()):
+        """The fields of w that change with the state, those that some form reads."""
+        # q always (w has r), q_t and q_tt if read through rdot, velocity, acceleration
+        needed = [0] + [i for i in (1, 2) if self.reads & DEPENDS["KCM"[i]]]
+        interpolated = self.batch.interpolate(*(local[i] for i in needed), axes=axes)
+        fields = [None, None, None]
+        for i, field in zip(needed, interpolated if len(needed) > 1 else [interpolated]):
+            fields[i] = field
+        for block, kind in enumerate(kinds):
+            which = "KCM".index(kind)
+            fields[which] = DiscreteField(*(None if part is None else part + 1j * step
+                                            for part, step in zip(fields[which].astuple,
+                                                                  self._seeds(len(kinds), block))))
+        r, rdot, a = fields
+        out = dict(r=r, t=0.0 if t is None else float(t), v0=float(v0))
+        if rdot is not None:
+            out["rdot"] = rdot
+        if "velocity" in self.reads:
+            out["velocity"] = DiscreteField(np.asarray(rdot) + v0 * r.grad[:, 0])
+        if "acceleration" in self.reads:
+            # the material derivative of the velocity: r_tt + 2 v0 r_t' + v0^2 r'' + dv0 r'
+            out["acceleration"] = DiscreteField(
+                np.asarray(a) + 2.0 * v0 * rdot.grad[:, 0] + v0 * v0 * r.hess[:, 0, 0]
+                + dv0 * r.grad[:, 0])
+        return out
+
+    def _seeds(self, blocks, block):
+        """The imaginary steps of the interpolated fields (value, grad, ...) in the directions
+        of block ``block`` of ``blocks``: (..., 1, 8 blocks, nel, nq) (made once)."""
+        key = (blocks, block)
+        if key not in self._seeded:
+            steps = complex_step.directions(self.steps, blocks, block)    # (nel, 8, 8 blocks)
+            self._seeded[key] = [None if part is None else
+                                 np.einsum("...jen,ejd->...den", part, steps)[..., None, :, :, :]
+                                 for part in self.batch.functions.astuple]
+        return self._seeded[key]
+
+    def _force(self, local, t, v0, dv0):
+        """Element forces (nel, 8) at element-local (q, v, a)."""
+        if not self.element["force"].batched:
+            return self.element["force"].looped(self._plain_w(local, t, v0, dv0))
+        b = self.batch
+        values = self.forms["force"].form(*b.linear_tests, self._state_w(local, t, v0, dv0, 1))
+        return np.einsum("ien,en->ei", np.broadcast_to(values, (b.n_functions,) + b.dx.shape),
+                         b.dx)
+
+    def _complex_steps(self, local, t, v0, dv0, kinds):
+        """Element forces (nel, 8) and {kind: (nel, 8, 8)} of ``kinds`` in one call of the
+        force, with a complex step along each DOF of (q, v, a) a kind differentiates by."""
+        b = self.batch
+        w = self._state_w(local, t, v0, dv0, 2, kinds)
+        values = self.forms["force"].form(*b.bilinear_tests, w)
+        values = np.broadcast_to(values, (b.n_functions, 8 * len(kinds)) + b.dx.shape)
+        force = np.einsum("ien,en->ei", values[:, 0].real, b.dx)
+        # d f_i / d x_j = int Im f_i(x + i h_j e_j) / h_j dx
+        derivative = values.imag
+        return force, {kind: np.einsum("ijen,jen->eij", derivative[:, 8 * k:8 * k + 8],
+                                       self._dx_over_steps)
+                       for k, kind in enumerate(kinds)}
+
+    def _given(self, w, kinds):
+        """{kind: (nel, 8, 8)} of the user's tangent and damping forms among ``kinds``."""
+        return {kind: self._bilinear(KINDS[kind], w) for kind in kinds
+                if KINDS[kind] in self.element}
+
+    def _bilinear(self, role, w):
+        element = self.element[role]
+        if not element.batched:
+            return element.looped(_unbatched(w, 2))
+        b = self.batch
+        values = element.form.form(*b.bilinear_trials, *b.bilinear_tests, w)
+        values = np.broadcast_to(values, (b.n_functions,) * 2 + b.dx.shape)
+        return np.einsum("ijen,en->eij", values, b.dx)
+
+    def _differences(self, local, t, v0, dv0, kinds):
+        """{kind: d(element force)/d(local DOFs of the kind's vector) (nel, 8, 8)} by central
+        differences; every element's DOF k is perturbed at once (element forces depend on their
+        own DOFs only)."""
+        out = {}
+        for kind in kinds:
+            which = "KCM".index(kind)
+            x = local[which]
+            step = _STEP * np.maximum(np.abs(x), (1.0 if kind == "K" else _RATE_SCALE)
+                                      * self.dof_size)
+            jacobian = np.empty(x.shape + x.shape[-1:])
+            for k in range(x.shape[1]):
+                plus, minus = x.copy(), x.copy()
+                plus[:, k] += step[:, k]
+                minus[:, k] -= step[:, k]
+                f = [self._force(local[:which] + (y,) + local[which + 1:], t, v0, dv0)
+                     for y in (plus, minus)]
+                jacobian[:, :, k] = (f[0] - f[1]) / (plus[:, k] - minus[:, k])[:, None]
+            out[kind] = jacobian
+        return out
+
+    def evaluate(self, q, v, a, t=None, v0=0.0, dv0=0.0, kinds=()):
+        """Element forces (nel, 8) [N] and {kind: (nel, 8, 8)} of the Jacobians ``kinds`` (of
+        "K", "C", "M": by q, q_t, q_tt) at full DOF vectors q, v, a, time t [s] (None: steady),
+        transport speed v0 [m/s] and its rate dv0 [m/s^2]; not scaled by a load factor.
+        Raises ``TermFailure`` if the user's code raises (NaN and Inf are the solvers' to
+        report: they name the DOFs and the term)."""
+        local = (q[self.element_dofs], v[self.element_dofs], a[self.element_dofs])
+        kinds = tuple(kind for kind in kinds if kind in self.kinds)
+        automatic = tuple(kind for kind in kinds if kind in self.automatic)
+        role = "force"
+        try:
+            with np.errstate(all="ignore"):             # NaN and Inf: see the docstring
+                if automatic and self.exact:
+                    force, out = self._complex_steps(local, t, v0, dv0, automatic)
+                else:
+                    force = self._force(local, t, v0, dv0)
+                    out = self._differences(local, t, v0, dv0, automatic)
+                if len(automatic) < len(kinds):
+                    role = "tangent or damping"
+                    out.update(self._given(self._state_w(local, t, v0, dv0, 2), kinds))
+        except Exception as err:                      # the user's code: any error stops it
+            raise TermFailure(f"{self.where}: {self._label(role)} raised {_first_line(err)}",
+                              _when(t)) from err
+        return force, out
+
+    def _label(self, role):
+        if role not in self.origins:
+            return " or ".join(f"{r} {self.origins[r]}" for r in ("tangent", "damping")
+                               if r in self.origins)
+        return f"{role} {self.origins[role]}"
 
     def element_forces(self, q, v, t=None, v0=0.0):
         """Element forces (nel, 8) [N] at full DOF vectors q, v, time t [s] (None: steady)
-        and transport speed v0 [m/s]."""
-        return self.element["force"](self._w(q, v, t, v0))
+        and transport speed v0 [m/s] (zero accelerations)."""
+        return self.evaluate(q, v, np.zeros_like(q), t, v0)[0]
 
     def add(self, model, s, acc):
-        w = self._w(s.q, s.v, s.t, s.v0)
-        acc.add_element_forces(self.element_dofs, self.element["force"](w))
-        if acc.wants("K"):
-            acc.add("K", model.element_positions, self._derivative("tangent", w, "r", s.q, 1.0))
-        if self.velocity_dependent and acc.wants("C"):
-            acc.add("C", model.element_positions,
-                    self._derivative("damping", w, "rdot", s.v, _VELOCITY_SCALE))
-
-    def _derivative(self, role, w, key, vector, unit):
-        """The user's ``role`` form, or central differences by the DOFs behind w[key]."""
-        if role in self.element:
-            return self.element[role](w)
-        return self._differences(w, key, vector[self.element_dofs], unit)
-
-    def _differences(self, w, key, local, unit):
-        """d(element force)/d(local DOFs behind w[key]) (nel, 8, 8) by central differences;
-        every element's DOF k is perturbed at once (element forces depend on their own DOFs
-        only)."""
-        force = self.element["force"]
-        step = _STEP * np.maximum(np.abs(local), unit * self.dof_size)
-        out = np.empty(local.shape + local.shape[-1:])
-        for k in range(local.shape[1]):
-            plus, minus = local.copy(), local.copy()
-            plus[:, k] += step[:, k]
-            minus[:, k] -= step[:, k]
-            f_plus = force({**w, key: self.batch.interpolate(plus)})
-            f_minus = force({**w, key: self.batch.interpolate(minus)})
-            out[:, :, k] = (f_plus - f_minus) / (plus[:, k] - minus[:, k])[:, None]
-        return out
+        kinds = tuple(kind for kind in self.kinds if acc.wants(kind))
+        force, jacobians = self.evaluate(s.q, s.v, s.a, s.t, s.v0, s.dv0, kinds)
+        scale = s.load if self.load else 1.0
+        acc.add_element_forces(self.element_dofs, scale * force if self.load else force)
+        for kind, values in jacobians.items():
+            acc.add(kind, model.element_positions, scale * values if self.load else values)
 
     # ---- outputs ----------------------------------------------------------------------------
 
     def energies(self, model, q_full, v_full, t):
         if self.forms["energy"] is None:
             return {}
-        w = self._w(q_full, v_full, t, model.speed(t)[0])
+        zero = np.zeros_like(q_full)
+        w = self._w(q_full, v_full, zero, t, model.speed(t)[0], 0.0)
         return {self.name: float(self.forms["energy"].assemble(self.batch.basis, **w))}
 
     def history(self, model, q_full, v_full, t):
@@ -292,14 +467,20 @@ class FormTerm(Term):
         return {f"{self.name}.power": -float(np.sum(f * v_full[self.element_dofs]))}
 
     def describe(self):
-        parts = [f"force {self.origins['force']}"]
-        parts.append(f"tangent {self.origins['tangent']}" if "tangent" in self.origins
-                     else "tangent by central differences of the force (16 force evaluations "
-                          "per Jacobian)")
-        if "damping" in self.origins:
-            parts.append(f"damping {self.origins['damping']}")
-        elif self.velocity_dependent:
-            parts.append("damping by central differences")
+        parts = [f"force {self.origins['force']}" + (" (a load, stepped with the load factor)"
+                                                     if self.load else "")]
+        for kind in self.kinds:
+            role = KINDS[kind]
+            what = role or "d/dq_tt"
+            if role in self.origins:
+                parts.append(f"{role} {self.origins[role]}")
+            elif self.exact:
+                parts.append(f"{what} automatic (complex steps of the force: exact)")
+            else:
+                parts.append(f"{what} automatic by central differences of the force: "
+                             f"approximate ({self.inexact_reason})")
+        if not self.kinds:
+            parts.append("independent of the state")
         if "energy" in self.origins:
             parts.append(f"energy {self.origins['energy']}")
         looped = [f"{role} ({e.reason})" for role, e in self.element.items() if not e.batched]
@@ -307,6 +488,21 @@ class FormTerm(Term):
         if self.parameters:
             parts.append(", ".join(f"{k} = {v:g}" for k, v in self.parameters.items()))
         return f"{self.name}: user forms ({'; '.join(parts)})"
+
+
+_BY = {"K": "q", "C": "q_t", "M": "q_tt"}
+
+
+def _unbatched(w, count):
+    """``w`` with ``count`` singleton batch axes taken off its fields again."""
+    out = {}
+    for key, value in w.items():
+        if isinstance(value, DiscreteField):
+            value = DiscreteField(*(None if a is None else a.reshape(a.shape[:-2 - count]
+                                                                      + a.shape[-2:])
+                                    for a in value.astuple))
+        out[key] = value
+    return out
 
 
 # ---- [[term]] of a scene -------------------------------------------------------------------------
@@ -327,7 +523,7 @@ def terms_from_scene(tables, directory=None):
                 forms[role] = _load_form(where, role, table[role], directory, modules)
         try:
             term = FormTerm(forms["force"], forms.get("tangent"), forms.get("damping"),
-                            name=table["name"], energy=forms.get("energy"),
+                            name=table["name"], energy=forms.get("energy"), load=table["load"],
                             **table.get("parameters", {}))
         except TermError as err:
             raise SceneError(f"{where}: {err.problem}") from None
