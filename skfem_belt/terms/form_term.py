@@ -242,19 +242,28 @@ class FormTerm(Term):
             element.verify(w, w_shaken)
         if not self.kinds:
             return
-        differences = self._differences(local, 0.0, v0, 0.0, self.kinds)
+        try:
+            with np.errstate(all="ignore"):
+                differences = self._differences(local, 0.0, v0, 0.0, self.kinds)
+                given = self._given(self._state_w(local, 0.0, v0, 0.0, 2), self.kinds)
+        except Exception:            # the user's code refuses this made-up state: no comparison
+            return
         if not self.element["force"].batched:
             self._inexact("the force is not batched")
         else:
-            exact = self._complex_steps(local, 0.0, v0, 0.0, self.kinds)[1]
-            wrong = [k for k in self.kinds if not complex_step.agrees(exact[k], differences[k],
-                                                                      _MISMATCH)]
-            if wrong:
-                self._inexact("the force is not complex-analytic: write |a| as sqrt(a**2) or "
-                              "sqrt(dot(a, a)), not np.abs or np.linalg.norm")
-            else:
-                differences = exact
-        given = self._given(self._state_w(local, 0.0, v0, 0.0, 2), self.kinds)
+            try:
+                with np.errstate(all="ignore"):
+                    exact = self._complex_steps(local, 0.0, v0, 0.0, self.kinds)[1]
+            except Exception as err:                  # the user's code: any error is reported
+                exact = None
+                self._inexact(f"the force does not take complex numbers: {_first_line(err)}")
+            if exact is not None:
+                if all(complex_step.agrees(exact[k], differences[k], _MISMATCH)
+                       for k in self.kinds):
+                    differences = exact
+                else:
+                    self._inexact("the force is not complex-analytic: write |a| as sqrt(a**2) "
+                                  "or sqrt(dot(a, a)), not np.abs or np.linalg.norm")
         for kind, values in given.items():
             if not complex_step.agrees(values, differences[kind], _MISMATCH):
                 role = KINDS[kind]

@@ -13,8 +13,8 @@ def dead(v, w):
 
 @LinearForm
 def follower(v, w):
-    """A pressure p [N/m] normal to the current belt (its left normal), per reference length:
-    the force p (-r'_y, r'_x), which turns with the belt."""
+    """A pressure p [N/m] on the belt's left side, per reference length: the force
+    -p (-r'_y, r'_x) (down for a belt along +x), which turns with the belt."""
     slope = w.r.grad[:, 0]
     normal = np.stack((-slope[1], slope[0]))
-    return -w["p"] * dot(normal, v)
+    return w["p"] * dot(normal, v)
