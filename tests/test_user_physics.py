@@ -261,3 +261,11 @@ def test_resume_of_a_scene_with_a_term(tmp_path):
     t = np.array([float(row["t"]) for row in rows])
     assert np.all(np.diff(t) > 0) and t[-1] == pytest.approx(2.0)
     assert "foundation.power" in rows[-1]
+
+
+def test_check_says_which_derivatives_are_automatic(tmp_path):
+    scene = _failing_scene(tmp_path, "late_error", DYNAMIC, k=2.5e4, t_fail=10.0)
+    done = cli("check", scene)
+    assert done.returncode == 0, done.stderr
+    assert "tangent automatic (complex steps of the force: exact)" in done.stdout
+    assert done.stderr == ""                                    # no Python warning

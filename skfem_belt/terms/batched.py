@@ -6,12 +6,13 @@ Python.  A form written with numpy operations and ``skfem.helpers`` broadcasts, 
 instead be called once with all basis functions stacked along an extra *batch* axis, placed
 just before the (element, quadrature point) axes of every array of a ``DiscreteField``:
 
-    test functions of a LinearForm      value (2, 8, nel, nq), grad (2, 1, 8, nel, nq), ...
-    test functions of a BilinearForm    value (2, 8, 1, nel, nq)
+    test functions                      value (2, 8, 1, nel, nq), grad (2, 1, 8, 1, nel, nq), ...
     trial functions of a BilinearForm   value (2, 1, 8, nel, nq)
-    fields in w (r, x, ...)             singleton batch axes, (2, 1, nel, nq) or (2, 1, 1, nel, nq)
+    fields in w (r, x, ...)             singleton batch axes, (2, 1, 1, nel, nq)
 
-One call then returns (8, nel, nq) or (8, 8, nel, nq), integrated with ``basis.dx``.  The
+One call then returns (8, 1, nel, nq) or (8, 8, nel, nq), integrated with ``basis.dx``; the
+second batch axis may also carry directions of complex steps (``form_term``), so that a
+LinearForm and a BilinearForm see the same ``w``.  The
 numbers are those of ``form.elemental(basis, **w)``; a form that does not broadcast this way
 (it raises, returns another shape or other numbers: explicit axis indices, ``.shape`` tests)
 is evaluated by scikit-fem's loop instead (``ElementForm.verify`` decides, once).
@@ -63,7 +64,6 @@ class BasisBatch:
         self.dx = basis.dx                                         # (nel, nq) [m]
         functions = _stack([functions[0] for functions in basis.basis])
         self.functions = functions                                 # (..., 8, nel, nq)
-        self.linear_tests = (functions,)
         self.bilinear_tests = (_batch_axes(functions, 1),)         # (..., 8, 1, nel, nq)
         self.bilinear_trials = (DiscreteField(*(None if a is None else np.expand_dims(a, -4)
                                                 for a in _parts(functions))),)
@@ -93,24 +93,27 @@ class BasisBatch:
         return field
 
     def interpolate(self, *arrays, axes=()):
-        """The fields of element-local DOF arrays, as ``basis.interpolate`` gives them for the
-        global vectors they come from (with grad, hess, grad3); one field for one array, else a
-        list.  The arrays are (nel, 8), or (nel, 8, D) for D directions of each (complex steps,
-        ``complex_step``); ``axes`` are the batch axes the fields get before (nel, nq), whose
-        sizes multiply to D: () or (1,) or (1, 1) for (nel, 8), (1, D) for directions."""
+        """The fields of element-local DOF arrays (nel, 8) each, as ``basis.interpolate`` gives
+        them for the global vectors they come from (with grad, hess, grad3); one field for one
+        array, else a list.  ``axes``: the batch axes the fields get before (nel, nq), () or
+        (1,) or (1, 1)."""
         nel, nq = self.dx.shape
-        directions = arrays[0].shape[2:]
-        columns = len(arrays) * int(np.prod(directions))
-        stacked = np.stack(arrays, axis=2).reshape(nel, -1, columns)     # (nel, 8, fields D)
-        rows = np.matmul(self._table, stacked).reshape(
-            (nel, self._rows, nq, len(arrays)) + directions)
-        rows = np.ascontiguousarray(np.moveaxis(rows, (3, 1, 0, 2), (0, 1, -2, -1)))
+        stacked = arrays[0][:, :, None] if len(arrays) == 1 else np.stack(arrays, axis=2)
+        rows = np.matmul(self._table, stacked).reshape(nel, self._rows, nq, len(arrays))
+        rows = rows.transpose(3, 1, 0, 2)                           # (fields, rows, nel, nq)
         tail = tuple(axes) + (nel, nq)
         fields = [DiscreteField(*(None if split is None else
                                   field[split[0]:split[1]].reshape(split[2][:-2] + tail)
                                   for split in self._split))
                   for field in rows]
         return fields[0] if len(fields) == 1 else fields
+
+    def integrate(self, values, shape):
+        """int values dx over each element: values broadcast to ``shape`` + (nel, nq) ->
+        (nel,) + ``shape`` (a batched matrix product: einsum costs twice as much here)."""
+        nel, nq = self.dx.shape
+        values = np.broadcast_to(values, shape + (nel, nq)).reshape((-1, nel, nq))
+        return np.matmul(values.transpose(1, 0, 2), self.dx[:, :, None]).reshape((nel,) + shape)
 
     def parameters(self, w, count):
         """``w`` as a form sees it (scikit-fem's normalisation, defaults x and h), with
@@ -158,10 +161,9 @@ class ElementForm:
         n, shape = b.n_functions, b.dx.shape
         if self.bilinear:
             values = self.form.form(*b.bilinear_trials, *b.bilinear_tests, b.parameters(w, 2))
-            values = np.broadcast_to(values, (n, n) + shape)
-            return np.einsum("ijen,en->eij", values, b.dx)
-        values = self.form.form(*b.linear_tests, b.parameters(w, 1))
-        return np.einsum("ien,en->ei", np.broadcast_to(values, (n,) + shape), b.dx)
+            return b.integrate(values, (n, n))
+        values = self.form.form(*b.bilinear_tests, b.parameters(w, 2))
+        return b.integrate(values, (n, 1))[:, :, 0]
 
     def verify(self, *states):
         """Compare batched with scikit-fem's assembly on the ``w`` of each state; on a failure

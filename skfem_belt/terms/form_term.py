@@ -28,7 +28,7 @@ from skfem.element import DiscreteField
 from .. import complex_step
 from ..schema import SceneError
 from .base import Term
-from .batched import BasisBatch, ElementForm
+from .batched import BasisBatch, ElementForm, _parts
 
 # what the forms find in w besides the term's parameters (x and h come from scikit-fem)
 STATE = ("r", "rdot", "velocity", "acceleration")      # change with the state
@@ -199,14 +199,17 @@ class FormTerm(Term):
         is_position = np.isin(mesh.element_dofs[:, 0], mesh.nodal_dofs[:2])
         self.dof_size = np.where(is_position[None, :], mesh.element_length[:, None], 1.0)
         self.steps = complex_step.STEP * self.dof_size
-        self._seeded = {}
-        self._dx_over_steps = self.batch.dx[None] / self.steps.T[:, :, None]   # (8, nel, nq)
+        self._plans = {}
+        # the parts (value, grad, ...) of w the force reads (all, unless ``_read_parts`` finds
+        # fewer): the test function's and those of the fields of q, q_t, q_tt
+        every = [k for k, part in enumerate(_parts(self.batch.functions)) if part is not None]
+        self.parts = {"test": every, 0: every, 1: every, 2: every}
         self.element = {role: ElementForm(form, self.batch, f"{self.where} {role}")
                         for role, form in self.forms.items()
                         if form is not None and role != "energy"}
         # what the forms see besides the state, with one and two batch axes (made once)
-        self._w_constant = {count: FormExtraParams(self.batch.parameters(
-            dict(r0=self.r0, **self.constants), count)) for count in (1, 2)}
+        self._w_constant = FormExtraParams(self.batch.parameters(
+            dict(r0=self.r0, **self.constants), 2))
         speed = model.speed(None)[0] if model.moving else 0.0
         self._validate(model.reference, speed)
 
@@ -245,21 +248,25 @@ class FormTerm(Term):
         try:
             with np.errstate(all="ignore"):
                 differences = self._differences(local, 0.0, v0, 0.0, self.kinds)
-                given = self._given(self._state_w(local, 0.0, v0, 0.0, 2), self.kinds)
+                given = self._given(self._state_w(local, 0.0, v0, 0.0), self.kinds)
         except Exception:            # the user's code refuses this made-up state: no comparison
             return
         if not self.element["force"].batched:
             self._inexact("the force is not batched")
         else:
+            self.parts = self._read_parts(local, v0)
             try:
                 with np.errstate(all="ignore"):
-                    exact = self._complex_steps(local, 0.0, v0, 0.0, self.kinds)[1]
+                    force, exact = self._complex_steps(local, 0.0, v0, 0.0, self.kinds)
             except Exception as err:                  # the user's code: any error is reported
                 exact = None
                 self._inexact(f"the force does not take complex numbers: {_first_line(err)}")
             if exact is not None:
-                if all(complex_step.agrees(exact[k], differences[k], _MISMATCH)
-                       for k in self.kinds):
+                if not complex_step.agrees(force, self._force(self._state_w(local, 0.0, v0,
+                                                                            0.0)), 1e-10):
+                    self._inexact("the force is not linear in the test function")
+                elif all(complex_step.agrees(exact[k], differences[k], _MISMATCH)
+                         for k in self.kinds):
                     differences = exact
                 else:
                     self._inexact("the force is not complex-analytic: write |a| as sqrt(a**2) "
@@ -314,15 +321,15 @@ class FormTerm(Term):
     def _plain_w(self, local, t, v0, dv0):
         return dict(r0=self.r0, **self._state(local, t, v0, dv0, ()), **self.constants)
 
-    def _state_w(self, local, t, v0, dv0, count, kinds=()):
-        """``w`` with ``count`` batch axes for element-local (q, v, a) (nel, 8) each; with
-        ``kinds``, complex with a step along every DOF of the vectors they differentiate by
-        (``complex_step``) on the second batch axis, in blocks of 8 directions."""
-        w = FormExtraParams(self._w_constant[count])
-        w.update(self._state(local, t, v0, dv0, (1,) * count, kinds))
+    def _state_w(self, local, t, v0, dv0, perturb=None):
+        """``w`` with two batch axes for element-local (q, v, a) (nel, 8) each; ``perturb``
+        {(field, part): array} adds to a part (value, grad, ...) of the field of q, v or a
+        (0, 1, 2): complex steps, or NaN to see whether a form reads it."""
+        w = FormExtraParams(self._w_constant)
+        w.update(self._state(local, t, v0, dv0, (1, 1), perturb or {}))
         return w
 
-    def _state(self, local, t, v0, dv0, axes, kinds=()):
+    def _state(self, local, t, v0, dv0, axes, perturb=None):
         """The fields of w that change with the state, those that some form reads."""
         # q always (w has r), q_t and q_tt if read through rdot, velocity, acceleration
         needed = [0] + [i for i in (1, 2) if self.reads & DEPENDS["KCM"[i]]]
@@ -330,11 +337,10 @@ class FormTerm(Term):
         fields = [None, None, None]
         for i, field in zip(needed, interpolated if len(needed) > 1 else [interpolated]):
             fields[i] = field
-        for block, kind in enumerate(kinds):
-            which = "KCM".index(kind)
-            fields[which] = DiscreteField(*(None if part is None else part + 1j * step
-                                            for part, step in zip(fields[which].astuple,
-                                                                  self._seeds(len(kinds), block))))
+        for i in {i for i, _ in perturb or ()}:
+            fields[i] = DiscreteField(*(None if part is None else
+                                        part + perturb[i, k] if (i, k) in perturb else part
+                                        for k, part in enumerate(_parts(fields[i]))))
         r, rdot, a = fields
         out = dict(r=r, t=0.0 if t is None else float(t), v0=float(v0))
         if rdot is not None:
@@ -348,39 +354,102 @@ class FormTerm(Term):
                 + dv0 * r.grad[:, 0])
         return out
 
-    def _seeds(self, blocks, block):
-        """The imaginary steps of the interpolated fields (value, grad, ...) in the directions
-        of block ``block`` of ``blocks``: (..., 1, 8 blocks, nel, nq) (made once)."""
-        key = (blocks, block)
-        if key not in self._seeded:
-            steps = complex_step.directions(self.steps, blocks, block)    # (nel, 8, 8 blocks)
-            self._seeded[key] = [None if part is None else
-                                 np.einsum("...jen,ejd->...den", part, steps)[..., None, :, :, :]
-                                 for part in self.batch.functions.astuple]
-        return self._seeded[key]
-
-    def _force(self, local, t, v0, dv0):
-        """Element forces (nel, 8) at element-local (q, v, a)."""
-        if not self.element["force"].batched:
-            return self.element["force"].looped(self._plain_w(local, t, v0, dv0))
+    def _force(self, w):
+        """Element forces (nel, 8) for ``w`` with two batch axes (``_state_w``): the test
+        functions on the first, as for a tangent, so that one ``w`` serves all forms."""
         b = self.batch
-        values = self.forms["force"].form(*b.linear_tests, self._state_w(local, t, v0, dv0, 1))
-        return np.einsum("ien,en->ei", np.broadcast_to(values, (b.n_functions,) + b.dx.shape),
-                         b.dx)
+        if not self.element["force"].batched:
+            return self.element["force"].looped(_unbatched(w, 2))
+        return b.integrate(self.forms["force"].form(*b.bilinear_tests, w), (b.n_functions, 1))[
+            :, :, 0]
 
     def _complex_steps(self, local, t, v0, dv0, kinds):
         """Element forces (nel, 8) and {kind: (nel, 8, 8)} of ``kinds`` in one call of the
-        force, with a complex step along each DOF of (q, v, a) a kind differentiates by."""
+        force, pointwise: the force is linear in the test function, f_i = int sum_a G_a S_i,a
+        over the components a (x, y of value, grad, ...) of the test function that it reads,
+        and G depends on the components b of the fields of q, q_t, q_tt that it reads, so
+
+            df_i/dx_j = int sum_a,b S_i,a (dG_a/dy_b) S_j,b,
+
+        with G called once on unit test components and a complex step along each b."""
+        plan = self._plan(kinds)
+        w = self._state_w(local, t, v0, dv0, plan.perturb)
+        g = np.broadcast_to(self.forms["force"].form(plan.tests, w),
+                            plan.tests.shape[1:2] + (plan.size,) + self.batch.dx.shape)
+        g = g * self.batch.dx
+        nel = g.shape[2]
+        # batched matrix products over elements and points (einsum costs several times more)
+        force = np.matmul(plan.S_flat, g[:, 0].real.transpose(1, 0, 2).reshape(nel, -1, 1))
+        weighted = np.matmul(plan.S_points, g.imag.transpose(2, 3, 0, 1))    # (nel, nq, 8, D)
+        return force[:, :, 0], {
+            kind: np.matmul(weighted[..., start:stop], components).sum(axis=1) / complex_step.STEP
+            for kind, (start, stop, components) in plan.kinds.items()}
+
+    def _plan(self, kinds):
+        """What ``_complex_steps`` needs for ``kinds``, made once: unit test components (a
+        field with T test functions on the first batch axis), their basis values S (T, 8, nel,
+        nq), the complex steps of the read field components (on the second batch axis) and
+        per kind its directions' range and basis values (nel, nq, D, 8)."""
+        if kinds in self._plans:
+            return self._plans[kinds]
+        functions = _parts(self.batch.functions)
+        tests = [(k, c) for k in self.parts["test"] for c in range(2)]
+        unit = []
+        for k, part in enumerate(functions):
+            if part is None or (k not in self.parts["test"] and k != 0):
+                unit.append(None)
+                continue
+            array = np.zeros(part.shape[:-3] + (len(tests), 1, 1, 1))
+            for a, (kk, c) in enumerate(tests):
+                if kk == k:
+                    array[(c,) + (0,) * (part.ndim - 4) + (a,)] = 1.0
+            unit.append(array)
+        plan = _Plan(tests=DiscreteField(*unit), S=_components(functions, tests))
+        for kind in kinds:
+            field = "KCM".index(kind)
+            directions = [(k, c) for k in self.parts[field] for c in range(2)]
+            plan.kinds[kind] = (plan.size, plan.size + len(directions), np.ascontiguousarray(
+                _components(functions, directions).transpose(2, 3, 0, 1)))   # (nel, nq, D, 8)
+            plan.size += len(directions)
+        plan.size = max(plan.size, 1)             # the force's own column, if nothing is read
+        for kind in kinds:
+            field = "KCM".index(kind)
+            start = plan.kinds[kind][0]
+            for d, (k, c) in enumerate((k, c) for k in self.parts[field] for c in range(2)):
+                shape = functions[k].shape[:-3] + (1, plan.size, 1, 1)
+                step = plan.perturb.setdefault((field, k), np.zeros(shape, dtype=complex))
+                step[(c,) + (0,) * (len(shape) - 5) + (0, start + d)] = 1j * complex_step.STEP
+        self._plans[kinds] = plan
+        return plan
+
+    def _read_parts(self, local, v0):
+        """{"test": parts of the test function, 0, 1, 2: parts of the fields of q, q_t, q_tt}
+        that the force reads (indices into ``DiscreteField.astuple``), found by setting each
+        to NaN at the state ``local``; all of them if the force is not finite there."""
+        every = self.parts["test"]
         b = self.batch
-        w = self._state_w(local, t, v0, dv0, 2, kinds)
-        values = self.forms["force"].form(*b.bilinear_tests, w)
-        values = np.broadcast_to(values, (b.n_functions, 8 * len(kinds)) + b.dx.shape)
-        force = np.einsum("ien,en->ei", values[:, 0].real, b.dx)
-        # d f_i / d x_j = int Im f_i(x + i h_j e_j) / h_j dx
-        derivative = values.imag
-        return force, {kind: np.einsum("ijen,jen->eij", derivative[:, 8 * k:8 * k + 8],
-                                       self._dx_over_steps)
-                       for k, kind in enumerate(kinds)}
+
+        def reads(tests, perturb):
+            try:
+                with np.errstate(all="ignore"):
+                    value = self.forms["force"].form(*tests, self._state_w(local, 0.0, v0, 0.0,
+                                                                           perturb))
+                return not np.all(np.isfinite(value))
+            except Exception:                        # it reads the part, and chokes on NaN
+                return True
+
+        parts = {"test": every, 0: every, 1: every, 2: every}
+        if reads(b.bilinear_tests, {}):
+            return parts
+        tests = _parts(b.bilinear_tests[0])
+        parts["test"] = [k for k in every if reads(
+            (DiscreteField(*(np.full_like(p, np.nan) if i == k else p
+                             for i, p in enumerate(tests))),), {})]
+        for field in range(3):
+            interpolated = field == 0 or self.reads & DEPENDS["KCM"[field]]
+            parts[field] = [k for k in every if "KCM"[field] in self.kinds and interpolated
+                            and reads(b.bilinear_tests, {(field, k): np.nan})]
+        return parts
 
     def _given(self, w, kinds):
         """{kind: (nel, 8, 8)} of the user's tangent and damping forms among ``kinds``."""
@@ -392,9 +461,8 @@ class FormTerm(Term):
         if not element.batched:
             return element.looped(_unbatched(w, 2))
         b = self.batch
-        values = element.form.form(*b.bilinear_trials, *b.bilinear_tests, w)
-        values = np.broadcast_to(values, (b.n_functions,) * 2 + b.dx.shape)
-        return np.einsum("ijen,en->eij", values, b.dx)
+        return b.integrate(element.form.form(*b.bilinear_trials, *b.bilinear_tests, w),
+                           (b.n_functions,) * 2)
 
     def _differences(self, local, t, v0, dv0, kinds):
         """{kind: d(element force)/d(local DOFs of the kind's vector) (nel, 8, 8)} by central
@@ -411,7 +479,8 @@ class FormTerm(Term):
                 plus, minus = x.copy(), x.copy()
                 plus[:, k] += step[:, k]
                 minus[:, k] -= step[:, k]
-                f = [self._force(local[:which] + (y,) + local[which + 1:], t, v0, dv0)
+                f = [self._force(self._state_w(local[:which] + (y,) + local[which + 1:], t,
+                                               v0, dv0))
                      for y in (plus, minus)]
                 jacobian[:, :, k] = (f[0] - f[1]) / (plus[:, k] - minus[:, k])[:, None]
             out[kind] = jacobian
@@ -429,14 +498,16 @@ class FormTerm(Term):
         role = "force"
         try:
             with np.errstate(all="ignore"):             # NaN and Inf: see the docstring
+                w = self._state_w(local, t, v0, dv0) if len(automatic) < len(kinds) or \
+                    not (automatic and self.exact) else None
                 if automatic and self.exact:
                     force, out = self._complex_steps(local, t, v0, dv0, automatic)
                 else:
-                    force = self._force(local, t, v0, dv0)
+                    force = self._force(w)
                     out = self._differences(local, t, v0, dv0, automatic)
-                if len(automatic) < len(kinds):
+                if w is not None and len(automatic) < len(kinds):
                     role = "tangent or damping"
-                    out.update(self._given(self._state_w(local, t, v0, dv0, 2), kinds))
+                    out.update(self._given(w, kinds))
         except Exception as err:                      # the user's code: any error stops it
             raise TermFailure(f"{self.where}: {self._label(role)} raised {_first_line(err)}",
                               _when(t)) from err
@@ -500,6 +571,24 @@ class FormTerm(Term):
 
 
 _BY = {"K": "q", "C": "q_t", "M": "q_tt"}
+
+
+class _Plan:
+    """See ``FormTerm._plan``; S (T, 8, nel, nq) also as (nel, 8, T nq) and (nel, nq, 8, T)
+    for the products with G."""
+
+    def __init__(self, tests, S):
+        self.tests = tests
+        self.S_flat = np.ascontiguousarray(S.transpose(2, 1, 0, 3)).reshape(S.shape[2], 8, -1)
+        self.S_points = np.ascontiguousarray(S.transpose(2, 3, 1, 0))
+        self.kinds, self.perturb, self.size = {}, {}, 0
+
+
+def _components(parts, components):
+    """Basis values (n, 8, nel, nq) of the components [(part index, x or y), ...] of the
+    stacked basis functions' parts (value, grad, ...)."""
+    return np.stack([parts[k][(c,) + (0,) * (parts[k].ndim - 4)] for k, c in components]) \
+        if components else np.zeros((0,) + parts[0].shape[1:])
 
 
 def _unbatched(w, count):
