@@ -200,6 +200,8 @@ class FormTerm(Term):
         self.dof_size = np.where(is_position[None, :], mesh.element_length[:, None], 1.0)
         self.steps = complex_step.STEP * self.dof_size
         self._plans = {}
+        self._pointwise_units = {}           # role: ``_pointwise_bilinear``'s, where it holds
+        self._force_pointwise = False        # the force on unit test components: it holds
         # the parts (value, grad, ...) of w the force reads (all, unless ``_read_parts`` finds
         # fewer): the test function's and those of the fields of q, q_t, q_tt
         every = [k for k, part in enumerate(_parts(self.batch.functions)) if part is not None]
@@ -255,6 +257,16 @@ class FormTerm(Term):
             self._inexact("the force is not batched")
         else:
             self.parts = self._read_parts(local, v0)
+            w_shaken = self._state_w(local, 0.0, v0, 0.0)
+            with np.errstate(all="ignore"):
+                basis = self._force(w_shaken)
+                self._force_pointwise = True
+                self._force_pointwise = complex_step.agrees(self._force(w_shaken), basis, 1e-10)
+            for role in ("tangent", "damping"):
+                if role in self.element and self.element[role].batched:
+                    units = self._pointwise_bilinear(role, local, v0)
+                    if units is not None:
+                        self._pointwise_units[role] = units
             try:
                 with np.errstate(all="ignore"):
                     force, exact = self._complex_steps(local, 0.0, v0, 0.0, self.kinds)
@@ -360,6 +372,12 @@ class FormTerm(Term):
         b = self.batch
         if not self.element["force"].batched:
             return self.element["force"].looped(_unbatched(w, 2))
+        if self._force_pointwise:                # on unit test components (``_complex_steps``)
+            plan = self._plan(())
+            g = np.broadcast_to(self.forms["force"].form(plan.tests, w), plan.tests.shape[1:2]
+                                + (1,) + b.dx.shape)[:, 0] * b.dx
+            return np.matmul(plan.S_flat, g.transpose(1, 0, 2).reshape(
+                b.dx.shape[0], -1, 1))[:, :, 0]
         return b.integrate(self.forms["force"].form(*b.bilinear_tests, w), (b.n_functions, 1))[
             :, :, 0]
 
@@ -393,18 +411,7 @@ class FormTerm(Term):
         if kinds in self._plans:
             return self._plans[kinds]
         functions = _parts(self.batch.functions)
-        tests = [(k, c) for k in self.parts["test"] for c in range(2)]
-        unit = []
-        for k, part in enumerate(functions):
-            if part is None or (k not in self.parts["test"] and k != 0):
-                unit.append(None)
-                continue
-            array = np.zeros(part.shape[:-3] + (len(tests), 1, 1, 1))
-            for a, (kk, c) in enumerate(tests):
-                if kk == k:
-                    array[(c,) + (0,) * (part.ndim - 4) + (a,)] = 1.0
-            unit.append(array)
-        plan = _Plan(tests=DiscreteField(*unit), S=_components(functions, tests))
+        plan = _Plan(*self._units(self.parts["test"], 0))
         for kind in kinds:
             field = "KCM".index(kind)
             directions = [(k, c) for k in self.parts[field] for c in range(2)]
@@ -421,6 +428,64 @@ class FormTerm(Term):
                 step[(c,) + (0,) * (len(shape) - 5) + (0, start + d)] = 1j * complex_step.STEP
         self._plans[kinds] = plan
         return plan
+
+    def _units(self, parts, axis):
+        """The unit components (x, y of each of ``parts``, indices into ``astuple``) of a test
+        (``axis`` 0, the first batch axis) or trial function (1, the second), as a field of T
+        such functions, and their basis values (T, 8, nel, nq)."""
+        functions = _parts(self.batch.functions)
+        components = [(k, c) for k in parts for c in range(2)]
+        unit = []
+        for k, part in enumerate(functions):
+            if part is None or (k not in parts and k != 0):
+                unit.append(None)
+                continue
+            batch = (len(components), 1) if axis == 0 else (1, len(components))
+            array = np.zeros(part.shape[:-3] + batch + (1, 1))
+            for a, (kk, c) in enumerate(components):
+                if kk == k:
+                    array[(c,) + (0,) * (part.ndim - 4) + ((a,) if axis == 0 else (0, a))] = 1.0
+            unit.append(array)
+        return DiscreteField(*unit), _components(functions, components)
+
+    def _pointwise_bilinear(self, role, local, v0):
+        """The user's ``role`` form on unit test and trial components (what it reads of them,
+        found by NaN probes at the state ``local``), if that gives its numbers there; else
+        None (then it is called with the 8 x 8 basis functions)."""
+        b, form = self.batch, self.forms[role]
+        w = self._state_w(local, 0.0, v0, 0.0)
+        every = [k for k, part in enumerate(_parts(b.functions)) if part is not None]
+
+        def reads(trials, tests):
+            try:
+                with np.errstate(all="ignore"):
+                    return not np.all(np.isfinite(form.form(trials, tests, w)))
+            except Exception:                        # it reads the part, and chokes on NaN
+                return True
+
+        def spoilt(field, k):
+            return DiscreteField(*(np.full_like(p, np.nan) if i == k else p
+                                   for i, p in enumerate(_parts(field))))
+
+        trial, test = b.bilinear_trials[0], b.bilinear_tests[0]
+        if reads(trial, test):
+            return None
+        tests, S = self._units([k for k in every if reads(trial, spoilt(test, k))], 0)
+        trials, Phi = self._units([k for k in every if reads(spoilt(trial, k), test)], 1)
+        units = (tests, np.ascontiguousarray(S.transpose(2, 3, 1, 0)), trials,
+                 np.ascontiguousarray(Phi.transpose(2, 3, 0, 1)))
+        with np.errstate(all="ignore"):
+            basis = self._bilinear(role, w)
+            pointwise = self._pointwise(units, form, w)
+        return units if complex_step.agrees(pointwise, basis, 1e-10) else None
+
+    def _pointwise(self, units, form, w):
+        """int sum_a,b S_i,a B_ab S_j,b dx (nel, 8, 8) of a bilinear form B on unit
+        components (``_pointwise_bilinear``)."""
+        tests, S_points, trials, Phi = units
+        values = np.broadcast_to(form.form(trials, tests, w), tests.shape[1:2]
+                                 + trials.shape[2:3] + self.batch.dx.shape) * self.batch.dx
+        return np.matmul(np.matmul(S_points, values.transpose(2, 3, 0, 1)), Phi).sum(axis=1)
 
     def _read_parts(self, local, v0):
         """{"test": parts of the test function, 0, 1, 2: parts of the fields of q, q_t, q_tt}
@@ -460,6 +525,8 @@ class FormTerm(Term):
         element = self.element[role]
         if not element.batched:
             return element.looped(_unbatched(w, 2))
+        if role in self._pointwise_units:
+            return self._pointwise(self._pointwise_units[role], element.form, w)
         b = self.batch
         return b.integrate(element.form.form(*b.bilinear_trials, *b.bilinear_tests, w),
                            (b.n_functions,) * 2)
