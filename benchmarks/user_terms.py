@@ -179,7 +179,8 @@ def report(title, cases, reference, what, evaluations=None):
              "|---|---|---|---|---|" + ("---|---|" if evaluations else "") + "---|---|---|"]
     for case, (wall, per_iteration, iterations, value) in cases.items():
         diff = "" if case == "without" else f"{abs(value - cases[reference][3]):.1e}"
-        evaluation = (f"| {evaluations[case]:.3f} | {evaluations[case] / evaluations['without']:.2f} "
+        evaluation = (f"| {evaluations[case]:.3f} "
+                      f"| {evaluations[case] / evaluations['without']:.2f} "
                       if evaluations else "")
         lines.append(f"| {case} | {wall:.3f} | {wall / base[0]:.2f} | {per_iteration:.3f} "
                      f"| {per_iteration / base[1]:.2f} {evaluation}| {iterations} "

@@ -7,8 +7,9 @@ arguments (+, -, *, /, **, sqrt, exp, log, sin, tanh, einsum, skfem.helpers.dot,
 
 so Re f is the value and Im f / h the derivative, both to round-off for any h small enough:
 no difference of nearly equal numbers is taken, unlike finite differences.  Many directions k
-go in one call along an extra axis (``directions``), in blocks of m directions, one block
-per input perturbed (positions, velocities, ...).
+go in one call along an extra axis of x: for inputs x (..., m),
+x[..., None] + 1j * h * np.eye(m) gives (..., m, m) and Im f(...) / h the Jacobian, pointwise
+(``terms.form_term`` does this for the components of the fields a user's form reads).
 
 Operations that are not analytic in this sense give wrong derivatives without an error: np.abs
 and np.linalg.norm (the complex modulus: write sqrt(dot(v, v)) or sqrt(x**2)), np.sign, and
@@ -20,21 +21,9 @@ import numpy as np
 STEP = 1e-20                 # h relative to an input's size: h^2 terms vanish below round-off
 
 
-def directions(steps, blocks, block):
-    """The imaginary parts of the directions (..., m, m * blocks) for inputs x (..., m): the
-    directions of block ``block`` perturb x_k by steps[..., k] (direction block * m + k), those
-    of the other blocks leave x as it is.  x + 1j * directions(...)[..., k, :] along a new
-    last axis seeds code with every direction at once."""
-    m = steps.shape[-1]
-    out = np.zeros(steps.shape + (m * blocks,))
-    k = np.arange(m)
-    out[..., k, block * m + k] = steps
-    return out
-
-
 def agrees(exact, differences, tolerance):
-    """Whether complex-step derivatives agree with central differences (relative to the
-    largest entry of either); False if either is not finite."""
+    """Whether two arrays (complex-step derivatives and central differences, say) agree to
+    ``tolerance`` relative to the largest entry of either; False if either is not finite."""
     scale = max(np.abs(exact).max(initial=0.0), np.abs(differences).max(initial=0.0))
     if not np.isfinite(scale):
         return False

@@ -8,11 +8,13 @@ the equation of motion (paper eq 30 with the internal forces of eq 39)
 
 so a force that resists a displacement (a foundation) is written with a plus sign; lambda is the
 load factor of static load stepping for a term declared a ``load``, else 1.  The forms are
-evaluated for all basis functions at once (``batched``).  The derivatives of the force with
-respect to the DOFs, their velocities and accelerations come from the user's ``tangent`` and
-``damping`` forms where given, else from complex steps of the force (``complex_step``: exact to
-round-off, all in the same call of the force), or, for a force that is not complex-analytic
-(np.abs, ...), from central differences.
+evaluated for all basis functions at once (``batched``), and where that gives the same numbers
+(checked once) on the unit components of the test and trial functions they read, contracted
+with the basis afterwards: a form is linear in them.  The derivatives of the force with respect
+to the DOFs, their velocities and accelerations come from the user's ``tangent`` and
+``damping`` forms where given, else from complex steps of the force along the components of the
+fields it reads (``complex_step``: exact to round-off, all in the same call of the force), or,
+for a force that is not complex-analytic (np.abs, ...), from central differences.
 """
 import importlib
 import importlib.util
@@ -198,7 +200,6 @@ class FormTerm(Term):
         # size of each local DOF: the element length for positions, 1 for slopes
         is_position = np.isin(mesh.element_dofs[:, 0], mesh.nodal_dofs[:2])
         self.dof_size = np.where(is_position[None, :], mesh.element_length[:, None], 1.0)
-        self.steps = complex_step.STEP * self.dof_size
         self._plans = {}
         self._pointwise_units = {}           # role: ``_pointwise_bilinear``'s, where it holds
         self._force_pointwise = False        # the force on unit test components: it holds
@@ -398,16 +399,15 @@ class FormTerm(Term):
         nel = g.shape[2]
         # batched matrix products over elements and points (einsum costs several times more)
         force = np.matmul(plan.S_flat, g[:, 0].real.transpose(1, 0, 2).reshape(nel, -1, 1))
-        weighted = np.matmul(plan.S_points, g.imag.transpose(2, 3, 0, 1))    # (nel, nq, 8, D)
         return force[:, :, 0], {
-            kind: np.matmul(weighted[..., start:stop], components).sum(axis=1) / complex_step.STEP
+            kind: _contract(plan.S_elements, g.imag[:, start:stop], components) / complex_step.STEP
             for kind, (start, stop, components) in plan.kinds.items()}
 
     def _plan(self, kinds):
         """What ``_complex_steps`` needs for ``kinds``, made once: unit test components (a
         field with T test functions on the first batch axis), their basis values S (T, 8, nel,
         nq), the complex steps of the read field components (on the second batch axis) and
-        per kind its directions' range and basis values (nel, nq, D, 8)."""
+        per kind its directions' range and basis values (``_trial_layout``)."""
         if kinds in self._plans:
             return self._plans[kinds]
         functions = _parts(self.batch.functions)
@@ -415,8 +415,8 @@ class FormTerm(Term):
         for kind in kinds:
             field = "KCM".index(kind)
             directions = [(k, c) for k in self.parts[field] for c in range(2)]
-            plan.kinds[kind] = (plan.size, plan.size + len(directions), np.ascontiguousarray(
-                _components(functions, directions).transpose(2, 3, 0, 1)))   # (nel, nq, D, 8)
+            plan.kinds[kind] = (plan.size, plan.size + len(directions),
+                                _trial_layout(_components(functions, directions)))
             plan.size += len(directions)
         plan.size = max(plan.size, 1)             # the force's own column, if nothing is read
         for kind in kinds:
@@ -472,8 +472,7 @@ class FormTerm(Term):
             return None
         tests, S = self._units([k for k in every if reads(trial, spoilt(test, k))], 0)
         trials, Phi = self._units([k for k in every if reads(spoilt(trial, k), test)], 1)
-        units = (tests, np.ascontiguousarray(S.transpose(2, 3, 1, 0)), trials,
-                 np.ascontiguousarray(Phi.transpose(2, 3, 0, 1)))
+        units = (tests, _test_layout(S), trials, _trial_layout(Phi))
         with np.errstate(all="ignore"):
             basis = self._bilinear(role, w)
             pointwise = self._pointwise(units, form, w)
@@ -482,10 +481,10 @@ class FormTerm(Term):
     def _pointwise(self, units, form, w):
         """int sum_a,b S_i,a B_ab S_j,b dx (nel, 8, 8) of a bilinear form B on unit
         components (``_pointwise_bilinear``)."""
-        tests, S_points, trials, Phi = units
+        tests, S, trials, Phi = units
         values = np.broadcast_to(form.form(trials, tests, w), tests.shape[1:2]
                                  + trials.shape[2:3] + self.batch.dx.shape) * self.batch.dx
-        return np.matmul(np.matmul(S_points, values.transpose(2, 3, 0, 1)), Phi).sum(axis=1)
+        return _contract(S, values, Phi)
 
     def _read_parts(self, local, v0):
         """{"test": parts of the test function, 0, 1, 2: parts of the fields of q, q_t, q_tt}
@@ -647,8 +646,30 @@ class _Plan:
     def __init__(self, tests, S):
         self.tests = tests
         self.S_flat = np.ascontiguousarray(S.transpose(2, 1, 0, 3)).reshape(S.shape[2], 8, -1)
-        self.S_points = np.ascontiguousarray(S.transpose(2, 3, 1, 0))
+        self.S_elements = _test_layout(S)
         self.kinds, self.perturb, self.size = {}, {}, 0
+
+
+def _test_layout(S):
+    """Basis values of test components (T, 8, nel, nq) as ``_contract`` takes them."""
+    return np.ascontiguousarray(S.transpose(0, 2, 1, 3))              # (T, nel, 8, nq)
+
+
+def _trial_layout(Phi):
+    """Basis values of trial components (D, 8, nel, nq) as ``_contract`` takes them."""
+    D, n, nel, nq = Phi.shape
+    return np.ascontiguousarray(Phi.transpose(2, 3, 0, 1)).reshape(nel, nq * D, n)
+
+
+def _contract(S, values, Phi):
+    """int sum_a,b S_i,a values_ab S_j,b dx (nel, 8, 8) for values (T, D, nel, nq) with dx
+    in them: the few test components summed elementwise, then one matrix product per element
+    over (point, trial component)."""
+    nel, _, n = Phi.shape
+    weighted = np.zeros((nel, S.shape[2]) + values.shape[3:] + values.shape[1:2])
+    for a in range(values.shape[0]):                                   # (nel, 8, nq, D)
+        weighted += S[a][:, :, :, None] * values[a].transpose(1, 2, 0)[:, None]
+    return np.matmul(weighted.reshape(nel, S.shape[2], -1), Phi)
 
 
 def _components(parts, components):
