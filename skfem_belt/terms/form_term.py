@@ -210,7 +210,7 @@ class FormTerm(Term):
         self.element = {role: ElementForm(form, self.batch, f"{self.where} {role}")
                         for role, form in self.forms.items()
                         if form is not None and role != "energy"}
-        # what the forms see besides the state, with one and two batch axes (made once)
+        # what the forms see besides the state, with two batch axes (made once)
         self._w_constant = FormExtraParams(self.batch.parameters(
             dict(r0=self.r0, **self.constants), 2))
         speed = model.speed(None)[0] if model.moving else 0.0
@@ -275,8 +275,7 @@ class FormTerm(Term):
                 exact = None
                 self._inexact(f"the force does not take complex numbers: {_first_line(err)}")
             if exact is not None:
-                if not complex_step.agrees(force, self._force(self._state_w(local, 0.0, v0,
-                                                                            0.0)), 1e-10):
+                if not complex_step.agrees(force, basis, 1e-10):
                     self._inexact("the force is not linear in the test function")
                 elif all(complex_step.agrees(exact[k], differences[k], _MISMATCH)
                          for k in self.kinds):
