@@ -399,14 +399,14 @@ class FormTerm(Term):
         # batched matrix products over elements and points (einsum costs several times more)
         force = np.matmul(plan.S_flat, g[:, 0].real.transpose(1, 0, 2).reshape(nel, -1, 1))
         return force[:, :, 0], {
-            kind: _contract(plan.S_elements, g.imag[:, start:stop], components) / complex_step.STEP
-            for kind, (start, stop, components) in plan.kinds.items()}
+            kind: contraction(g.imag[:, start:stop]) / complex_step.STEP
+            for kind, (start, stop, contraction) in plan.kinds.items()}
 
     def _plan(self, kinds):
         """What ``_complex_steps`` needs for ``kinds``, made once: unit test components (a
         field with T test functions on the first batch axis), their basis values S (T, 8, nel,
         nq), the complex steps of the read field components (on the second batch axis) and
-        per kind its directions' range and basis values (``_trial_layout``)."""
+        per kind its directions' range and their ``_Contraction``."""
         if kinds in self._plans:
             return self._plans[kinds]
         functions = _parts(self.batch.functions)
@@ -415,7 +415,7 @@ class FormTerm(Term):
             field = "KCM".index(kind)
             directions = [(k, c) for k in self.parts[field] for c in range(2)]
             plan.kinds[kind] = (plan.size, plan.size + len(directions),
-                                _trial_layout(_components(functions, directions)))
+                                _Contraction(plan.S, _components(functions, directions)))
             plan.size += len(directions)
         plan.size = max(plan.size, 1)             # the force's own column, if nothing is read
         for kind in kinds:
@@ -471,7 +471,7 @@ class FormTerm(Term):
             return None
         tests, S = self._units([k for k in every if reads(trial, spoilt(test, k))], 0)
         trials, Phi = self._units([k for k in every if reads(spoilt(trial, k), test)], 1)
-        units = (tests, _test_layout(S), trials, _trial_layout(Phi))
+        units = (tests, trials, _Contraction(S, Phi))
         with np.errstate(all="ignore"):
             basis = self._bilinear(role, w)
             pointwise = self._pointwise(units, form, w)
@@ -480,10 +480,10 @@ class FormTerm(Term):
     def _pointwise(self, units, form, w):
         """int sum_a,b S_i,a B_ab S_j,b dx (nel, 8, 8) of a bilinear form B on unit
         components (``_pointwise_bilinear``)."""
-        tests, S, trials, Phi = units
+        tests, trials, contraction = units
         values = np.broadcast_to(form.form(trials, tests, w), tests.shape[1:2]
                                  + trials.shape[2:3] + self.batch.dx.shape) * self.batch.dx
-        return _contract(S, values, Phi)
+        return contraction(values)
 
     def _read_parts(self, local, v0):
         """{"test": parts of the test function, 0, 1, 2: parts of the fields of q, q_t, q_tt}
@@ -639,36 +639,45 @@ _BY = {"K": "q", "C": "q_t", "M": "q_tt"}
 
 
 class _Plan:
-    """See ``FormTerm._plan``; S (T, 8, nel, nq) also as (nel, 8, T nq) and (nel, nq, 8, T)
-    for the products with G."""
+    """See ``FormTerm._plan``; S (T, 8, nel, nq) also as (nel, 8, T nq), for the force."""
 
     def __init__(self, tests, S):
         self.tests = tests
         self.S_flat = np.ascontiguousarray(S.transpose(2, 1, 0, 3)).reshape(S.shape[2], 8, -1)
-        self.S_elements = _test_layout(S)
+        self.S = S
         self.kinds, self.perturb, self.size = {}, {}, 0
 
 
-def _test_layout(S):
-    """Basis values of test components (T, 8, nel, nq) as ``_contract`` takes them."""
-    return np.ascontiguousarray(S.transpose(0, 2, 1, 3))              # (T, nel, 8, nq)
+class _Contraction:
+    """int sum_a,b S_i,a V_ab S_j,b dx (nel, 8, 8) for values V (T, D, nel, nq) with dx in
+    them, S the basis values of T test components and D trial components (n, 8, nel, nq).
+    Small meshes: the products S_i,a S_j,b of every point made once, then one matrix-vector
+    product per element (the fixed cost of numpy calls dominates there); larger ones: the
+    few test components summed elementwise, then one matrix product per element."""
 
+    LIMIT = 2 ** 22          # entries of the products kept (32 MB)
 
-def _trial_layout(Phi):
-    """Basis values of trial components (D, 8, nel, nq) as ``_contract`` takes them."""
-    D, n, nel, nq = Phi.shape
-    return np.ascontiguousarray(Phi.transpose(2, 3, 0, 1)).reshape(nel, nq * D, n)
+    def __init__(self, S, Phi):
+        T, n, nel, nq = S.shape
+        D = Phi.shape[0]
+        self.shape = (nel, n, n)
+        if nel * T * D * nq * n * n <= self.LIMIT:
+            products = np.einsum("aien,bjen->eabnij", S, Phi)
+            self.products = products.reshape(nel, T * D * nq, n * n)
+        else:
+            self.products = None
+            self.S = np.ascontiguousarray(S.transpose(0, 2, 1, 3))          # (T, nel, 8, nq)
+            self.Phi = np.ascontiguousarray(Phi.transpose(2, 3, 0, 1)).reshape(nel, nq * D, n)
 
-
-def _contract(S, values, Phi):
-    """int sum_a,b S_i,a values_ab S_j,b dx (nel, 8, 8) for values (T, D, nel, nq) with dx
-    in them: the few test components summed elementwise, then one matrix product per element
-    over (point, trial component)."""
-    nel, _, n = Phi.shape
-    weighted = np.zeros((nel, S.shape[2]) + values.shape[3:] + values.shape[1:2])
-    for a in range(values.shape[0]):                                   # (nel, 8, nq, D)
-        weighted += S[a][:, :, :, None] * values[a].transpose(1, 2, 0)[:, None]
-    return np.matmul(weighted.reshape(nel, S.shape[2], -1), Phi)
+    def __call__(self, values):
+        nel = self.shape[0]
+        if self.products is not None:
+            flat = np.ascontiguousarray(values.transpose(2, 0, 1, 3)).reshape(nel, 1, -1)
+            return np.matmul(flat, self.products).reshape(self.shape)
+        weighted = np.zeros((nel, self.shape[1]) + values.shape[3:] + values.shape[1:2])
+        for a in range(values.shape[0]):                                   # (nel, 8, nq, D)
+            weighted += self.S[a][:, :, :, None] * values[a].transpose(1, 2, 0)[:, None]
+        return np.matmul(weighted.reshape(nel, self.shape[1], -1), self.Phi)
 
 
 def _components(parts, components):
