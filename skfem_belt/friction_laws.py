@@ -54,6 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import contact_kernels as kernel
+from .terms.base import UserCodeFailure
 
 
 @dataclass(frozen=True)
@@ -93,15 +94,15 @@ FROZEN = ("branch", "direction")      # what a law with switches is given on fro
 _STEP = 1e-20       # complex step: no cancellation, so any step far below the inputs' scale
 
 
-class LawError(RuntimeError):
+class LawError(UserCodeFailure):
     """A user's friction law failed while a model was evaluated (its exception, or a result
-    that is not finite); ``message(kind)`` is the one line to report."""
+    that is not finite)."""
 
     def __init__(self, where, problem, t=None):
         super().__init__(f"{where}: {problem}")
         self.where, self.problem, self.t = where, problem, t
 
-    def message(self, kind):
+    def in_analysis(self, kind):
         t = 0.0 if self.t is None else self.t
         return f"{self.where}: {self.problem} at t = {t:.6g} s in the {kind} analysis"
 

@@ -274,7 +274,7 @@ def test_a_law_that_fails_during_a_run_stops_it_with_one_line(tmp_path, failure,
 
 def test_law_error_message():
     err = LawError('friction law "f.py:f"', "ValueError: no", 0.0125)
-    assert err.message("dynamic") == ('friction law "f.py:f": ValueError: no at t = 0.0125 s in '
+    assert err.in_analysis("dynamic") == ('friction law "f.py:f": ValueError: no at t = 0.0125 s in '
                                       "the dynamic analysis")
 
 

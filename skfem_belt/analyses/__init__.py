@@ -3,8 +3,8 @@ import numpy as np
 
 from ..build import build_model
 from ..contact import RollContact
-from ..friction_laws import LawError
 from ..schema import SceneError
+from ..terms.base import UserCodeFailure
 from .common import (AnalysisFailed, OutputFolderError, Result, RunInterrupted, check_output,
                      finish, output_path, prepare_output)
 from .dynamic import check_dynamic, run_dynamic
@@ -29,8 +29,8 @@ def check(scene, model):
     try:
         _check_friction_law(model, q, t)
         R, J = model.evaluate(q, zero, zero, t)
-    except LawError as err:
-        raise SceneError(err.message(kind)) from None
+    except UserCodeFailure as err:
+        raise SceneError(err.in_analysis(kind)) from None
     if not (np.all(np.isfinite(R)) and np.all(np.isfinite(J.data))):
         raise SceneError("the model's residual or tangent at the initial state is not finite "
                          "(check the material and contact values)")
@@ -82,25 +82,23 @@ def run(scene, out=None, progress=None, terms=(), force=False, resume=False, pai
     model = build_model(scene, terms, **model_options)
     path = prepare_output(path, force, resume)
     try:
-        return _analysis(kind, scene, model, path, progress, resume, painter)
-    except LawError as err:
-        # a user's law failed: the run stops with its message; what was written stays
-        message = err.message(kind)
-        summary = {"kind": kind, "converged": False, "error": message, "scene": scene.data}
-        finish(path, Result(kind, False, summary, model, None, out=path), message)
-
-
-def _analysis(kind, scene, model, path, progress, resume, painter):
-    if kind in RESUMABLE:                 # stops cleanly after its current step by itself
-        return ANALYSES[kind](scene, model, path, progress, resume=resume, painter=painter)
-    try:
+        if kind in RESUMABLE:             # stops cleanly after its current step by itself
+            return ANALYSES[kind](scene, model, path, progress, resume=resume, painter=painter)
         return ANALYSES[kind](scene, model, path, progress)
     except KeyboardInterrupt:
+        if kind in RESUMABLE:
+            raise
         # a static, stationary or modes solve keeps nothing worth resuming from: say so
         summary = {"kind": kind, "converged": False, "interrupted": True,
                    "error": "interrupted before the solve finished; no state was written",
                    "scene": scene.data}
         finish(path, Result(kind, False, summary, model, None, out=path))
+    except UserCodeFailure as err:
+        # a user's form or law that failed before any state was accepted (a dynamic run keeps
+        # the steps it took: see ``dynamic``)
+        error = err.in_analysis(kind)
+        summary = {"kind": kind, "converged": False, "error": error, "scene": scene.data}
+        finish(path, Result(kind, False, summary, model, None, out=path), error)
 
 
 __all__ = ["ANALYSES", "AnalysisFailed", "OutputFolderError", "Result", "RunInterrupted", "check",

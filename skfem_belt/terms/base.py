@@ -194,6 +194,15 @@ class Accumulator:
             add_scaled(data, vector, c * scale)
 
 
+class UserCodeFailure(RuntimeError):
+    """A user's code (a term's form, a friction law) failed while the model was evaluated: no
+    solver retries it, the analysis stops; ``in_analysis(kind)`` is the one line to report,
+    naming the code, the exception or bad value, the time and the analysis."""
+
+    def in_analysis(self, kind):
+        raise NotImplementedError
+
+
 class Term:
     """Base class of the model's terms; see the module docstring for the contract.
 
