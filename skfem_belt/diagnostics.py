@@ -250,18 +250,19 @@ def regularised_creep(model, q_full, v_full, t, v0):
 
 
 def normal_friction(model, q_full, v_full, t, v0):
-    """Pulleys where the vector law's normal friction holds more than ``NORMAL_FRICTION`` of
-    the normal force (see the module docstring)."""
+    """Pulleys where the friction law's normal part holds more than ``NORMAL_FRICTION`` of
+    the normal force (see the module docstring); not judged for a law known to have none."""
     contact, drive = model.term_of(RollContact), model.term_of(Pulleys)
-    if contact is None or not contact.vector_law:
+    if contact is None or contact.law.damps_normal is False:
         return []
     report = contact.friction_report(model, q_full, v_full, t, v0)
     share = np.divide(report["normal_friction"], report["normal"],
                       out=np.zeros(len(report["normal"])), where=report["normal"] > 0.0)
-    return [f"on pulley {drive.pulleys[k].name} the vector friction law's normal part (eq 49 "
-            f"takes the whole relative velocity) is {share[k]:+.1%} of the normal force: the "
-            f"contact pressure is off by about as much; friction = \"tangential\" takes the "
-            f"slip along the roll only" for k in np.flatnonzero(np.abs(share) > NORMAL_FRICTION)]
+    return [f"on pulley {drive.pulleys[k].name} the normal part of the friction of "
+            f"{contact.law.where} (it takes the rate of penetration as slip, as eq 49 as "
+            f"written does) is {share[k]:+.1%} of the normal force: the contact pressure is "
+            f"off by about as much; friction = \"tangential\" takes the slip along the roll "
+            f"only" for k in np.flatnonzero(np.abs(share) > NORMAL_FRICTION)]
 
 
 def steady_window(model, history, q_full):

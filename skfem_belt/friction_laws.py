@@ -67,6 +67,10 @@ class FrictionLaw:
     start_from: str = None
     held_direction: bool = False
 
+    @property
+    def where(self):
+        return f'friction law "{self.name}"'
+
     def describe(self):
         return f"{self.name} friction law"
 

@@ -247,14 +247,15 @@ def test_check_says_how_the_law_is_differentiated(tmp_path):
     ("return relative * float('nan')", "returns NaN or Inf at "),
 ])
 def test_a_law_that_fails_during_a_run_stops_it_with_one_line(tmp_path, failure, message):
-    """The law fails at its 20th call, some steps into the run: exit 1, the law, time and
-    analysis named; summary.json says the same."""
+    """The law fails at its 200th call, some steps into the run (the start, its checks and
+    its initial row call it a few tens of times): exit 1, the law, time and analysis named;
+    summary.json says the same."""
     law_file = tmp_path / "late.py"
     law_file.write_text(
         "calls = []\n"
         "def late(relative, normal_force, area, mu, c_cT, **inputs):\n"
         "    calls.append(1)\n"
-        "    if len(calls) >= 20:\n"
+        "    if len(calls) >= 200:\n"
         f"        {failure}\n"
         "    return c_cT * area[:, None] * relative\n")
     out = tmp_path / "out"

@@ -289,7 +289,7 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
             model, summary["adapt"] = adapt_before_start(scene, model, out, progress)
             adapt_warnings = [summary["adapt"]["warning"]] if "warning" in summary["adapt"] else []
     recorder = Recorder(out, scene, model)
-    failure, last, interrupted = None, None, False
+    failure, last, interrupted, user_failure = None, None, False, None
     balance = guard = None
     watch = landings = None             # oversized steps and landings, without a time tolerance
     stats = Stats()                     # counted into as the loop goes: kept if it stops
@@ -369,45 +369,56 @@ def _run_dynamic(scene, model, out, progress, resume, painter):
             failure = guard.explain()
         last = err.last if err.last is not None else last
     except UserCodeFailure as err:
-        failure = err.in_analysis("dynamic")
+        failure, user_failure = err.in_analysis("dynamic"), err
         last = recorder.accepted or last
     finally:
-        if last is not None:
-            recorder.finish(last)
+        try:
+            if last is not None:
+                recorder.finish(last)
+        except UserCodeFailure:
+            if user_failure is None:
+                raise
         recorder.close()
-    if last is None:                                   # the initial state could not be found
-        last = _Start(model.initial(), np.zeros(model.n))
-    q_full, v_full = model.expand(last.q), model.expand_rate(last.v)
-    summary.update({"converged": failure is None and not interrupted, "t": last.t,
-                    "steps": recorder.steps, "newton_iterations": recorder.iterations,
-                    "wall_time_s": clock.elapsed, "stats": stats.summary(),
-                    "time_error_max": recorder.time_error_max,
-                    "warnings": warn(adapt_warnings + start_warnings
-                                     + (watch.warnings() if watch is not None else [])
-                                     + (landings.warnings(watch.ranges()[DISPLACEMENT])
-                                        if landings is not None else [])
-                                     + (contact_watch.warnings() if contact_watch else [])
-                                     + recorder.penetration.warnings()
-                                     + diagnostics.steady_window(model, recorder.history,
-                                                                 q_full)
-                                     + diagnostics.at_state(model, q_full, v_full, last.t,
-                                                            model.speed(last.t)[0])
-                                     + (balance.warnings() if balance is not None else []))})
-    if balance is not None:
-        summary["balance"] = balance.summary(
-            {f"{k}_energy": v for k, v in model.energies(q_full, v_full, last.t).items()})
-    if model.term_of(RollContact) is not None:
-        summary.update(recorder.penetration.summary())
-    if failure:
-        summary["error"] = failure
-    summary["interrupted"] = interrupted
-    summary["scene"] = scene.data
-    nodes, profile = write_state(out, scene, model, q_full, v_full, last.t,
-                                 extra_columns=("speed",), restart=recorder.restart(last))
-    painter.draw(out, last.t, scene_pulleys(scene.data))
-    result = Result("dynamic", failure is None, summary, model, q_full, v_full, nodes=nodes,
-                    profile=profile, out=out, extra={"history": out / "history.csv"})
-    return finish(out, result, failure)
+    # what follows evaluates the model at the last accepted state again: a user's code that
+    # failed may fail there too, and then its first failure is the one to report
+    try:
+        if last is None:                                   # the initial state could not be found
+            last = _Start(model.initial(), np.zeros(model.n))
+        q_full, v_full = model.expand(last.q), model.expand_rate(last.v)
+        summary.update({"converged": failure is None and not interrupted, "t": last.t,
+                        "steps": recorder.steps, "newton_iterations": recorder.iterations,
+                        "wall_time_s": clock.elapsed, "stats": stats.summary(),
+                        "time_error_max": recorder.time_error_max,
+                        "warnings": warn(adapt_warnings + start_warnings
+                                         + (watch.warnings() if watch is not None else [])
+                                         + (landings.warnings(watch.ranges()[DISPLACEMENT])
+                                            if landings is not None else [])
+                                         + (contact_watch.warnings() if contact_watch else [])
+                                         + recorder.penetration.warnings()
+                                         + diagnostics.steady_window(model, recorder.history,
+                                                                     q_full)
+                                         + diagnostics.at_state(model, q_full, v_full, last.t,
+                                                                model.speed(last.t)[0])
+                                         + (balance.warnings() if balance is not None else []))})
+        if balance is not None:
+            summary["balance"] = balance.summary(
+                {f"{k}_energy": v for k, v in model.energies(q_full, v_full, last.t).items()})
+        if model.term_of(RollContact) is not None:
+            summary.update(recorder.penetration.summary())
+        if failure:
+            summary["error"] = failure
+        summary["interrupted"] = interrupted
+        summary["scene"] = scene.data
+        nodes, profile = write_state(out, scene, model, q_full, v_full, last.t,
+                                     extra_columns=("speed",), restart=recorder.restart(last))
+        painter.draw(out, last.t, scene_pulleys(scene.data))
+        result = Result("dynamic", failure is None, summary, model, q_full, v_full, nodes=nodes,
+                        profile=profile, out=out, extra={"history": out / "history.csv"})
+        return finish(out, result, failure)
+    except UserCodeFailure:
+        if user_failure is None:
+            raise
+        raise user_failure from None
 
 
 def drift_control(scene, model):
