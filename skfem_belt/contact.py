@@ -259,6 +259,12 @@ class RollContact(Term):
         _, pulley, _, _ = self._evaluate(q_full, v_full, t, model.speed(t)[0])
         return np.bincount(pulley, minlength=self.n_pulleys)
 
+    def sticking_per_pulley(self, model, q_full, v_full, t, v0, conditions=None):
+        """How many contact points stick (friction below its Coulomb limit) on each pulley."""
+        _, pulley, out, _ = self._evaluate(q_full, v_full, t, v0, conditions)
+        stick = out[:, kernel.BRANCH] == self.STICK
+        return np.bincount(pulley[stick], minlength=self.n_pulleys)
+
     def report(self, model, q_full, v_full, t, v0, conditions=None):
         """Per pulley: belt torque and force on it; friction power; active points."""
         point, pulley, out, _ = self._evaluate(q_full, v_full, t, v0, conditions)

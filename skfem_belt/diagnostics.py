@@ -43,20 +43,29 @@ def initial_penetration(model, q_full):
             "\"pulleys\") or from [analysis] initial = \"static\""]
 
 
-def near_critical_speed(model, q_full, v0):
-    """Spans whose transport speed is near or above sqrt(N / ((1 + eps) rhoA)), N the span's
-    mean axial force and eps = N / EA (the whole belt when it has no regions)."""
-    if v0 == 0.0:
-        return []
+def span_critical_speeds(model, q_full):
+    """(start, end, N, c) of every span in tension (the whole belt when it has no regions):
+    N its mean axial force [N] and c = sqrt(N / ((1 + eps) rhoA)) its critical speed [m/s],
+    eps = N / EA."""
     spans = [(r.start, r.end) for r in model.regions if r.kind == "span"]
     mesh = model.mesh
     spans = spans or [(mesh.x[0], mesh.x[0] + mesh.length)]
     out = []
     for start, end in spans:
         tension = mean_axial_force(model, q_full, start, end)
-        if tension <= 0.0:
-            continue
-        critical = np.sqrt(tension / ((1.0 + tension / model.section.EA) * model.section.rhoA))
+        if tension > 0.0:
+            out.append((start, end, tension, np.sqrt(
+                tension / ((1.0 + tension / model.section.EA) * model.section.rhoA))))
+    return out
+
+
+def near_critical_speed(model, q_full, v0):
+    """Spans whose transport speed is near or above their critical speed
+    (``span_critical_speeds``)."""
+    if v0 == 0.0:
+        return []
+    out = []
+    for start, end, tension, critical in span_critical_speeds(model, q_full):
         if abs(v0) / critical >= NEAR_CRITICAL - 1e-9:          # 0.95 c itself is near
             out.append(f"the transport speed {abs(v0):.4g} m/s is {abs(v0) / critical:.3g} of "
                        f"the critical speed {critical:.4g} m/s (sqrt(N / ((1 + eps) rhoA))) of the span "
@@ -87,6 +96,27 @@ def unresolved_contact_vibration(model, dt):
             f"{omega:.4g} rad/s) is not resolved by dt = {dt:.3g} s (omega_n dt = "
             f"{omega * dt:.3g}) and the tangential friction law does not damp it: take dt "
             f"below {1.0 / omega:.2g} s, or friction = \"vector\""]
+
+
+def off_pulleys(model, q_full):
+    """The message for a solved steady state q_full in which the belt touches none of the
+    pulleys that its path wraps (``model.regions``), or "": with how far it lies from its path
+    at most and the spans' mean axial force."""
+    contact, drive = model.term_of(RollContact), model.term_of(Pulleys)
+    if contact is None or drive is None:
+        return ""
+    wrapped = sorted({r.pulley for r in model.regions if r.kind == "wrap"})
+    touching = contact.points_per_pulley(model, q_full, np.zeros_like(q_full), None)
+    left = [drive.pulleys[k].name for k in wrapped if touching[k] == 0]
+    if not left:
+        return ""
+    positions = model.mesh.nodal_dofs[:2]
+    distance = np.max(np.hypot(*(q_full[positions] - model.reference[positions])))
+    spans = [r for r in model.regions if r.kind == "span"]
+    tension = np.mean([mean_axial_force(model, q_full, r.start, r.end) for r in spans])
+    return (f"the belt has left pulley{'s' if len(left) > 1 else ''} {', '.join(left)} "
+            f"(no point in contact; up to {distance:.3g} m from its path, mean span force "
+            f"{tension:.3g} N): a solution of the equations, not the drive")
 
 
 def at_start(model, q_full, dt=None):

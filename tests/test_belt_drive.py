@@ -21,6 +21,7 @@ stationary drive against a long dynamic run.
 """
 import csv
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -716,17 +717,30 @@ def test_load_steps_end_in_the_state_of_the_straight_solve(stationary_vector, tm
 
 
 def test_a_load_above_the_friction_limit_is_reported_as_slip(tmp_path):
-    """mu = 0.3 on a half wrap with the drive's 42 N pretension transmits about
-    0.105 m * 2 * 42 N * tanh(0.3 pi / 2) = 3.9 N m (the capstan limit): 10 N m slips."""
+    """mu = 0.3 on a half wrap with the drive's 42 N pretension: the capstan limit with the
+    centrifugal force and friction acting at the pulley's radius r (the tension at r + H/2),
+    2 (N0 - rhoA v0^2) tanh(mu r / (r + H/2) pi / 2) (r + H/2) = 3.6 N m: 10 N m slips.  The
+    message quotes N0 and rhoA v0^2; the limit is checked against the formula with them."""
     data = stationary_scene_data()
     data["contact"]["mu"] = 0.3
     data["pulley"][1]["load_torque"] = 10.0
     with pytest.raises(sb.AnalysisFailed) as failure:
         sb.run(sb.Scene.from_dict(data), out=tmp_path)
     message = str(failure.value)
-    assert message.startswith("the load torque 10 N m exceeds what friction transmits (about 3.9")
+    assert message.startswith("the load torque 10 N m exceeds what friction transmits")
     assert message.endswith("the belt slips on driven")
     assert "active_set_passes" not in message
+    limit, pretension, centrifugal = (float(re.search(pattern, message).group(1)) for pattern in
+                                      (r"about ([\d.]+) N m", r"N0 = ([\d.]+) N",
+                                       r"rhoA v0\^2 = ([\d.]+) N"))
+    belt, pulley = data["belt"], data["pulley"][1]
+    rhoA = belt["density"] * belt["width"] * belt["thickness"]
+    v0 = json.loads((tmp_path / "summary.json").read_text())["v0_target"]
+    assert centrifugal == pytest.approx(rhoA * v0 ** 2, rel=0.01)
+    assert pretension == pytest.approx(42.0, rel=0.03)
+    r, outer = pulley["radius"], pulley["radius"] + 0.5 * belt["thickness"]
+    expected = 2 * (pretension - rhoA * v0 ** 2) * np.tanh(0.3 * r / outer * np.pi / 2) * outer
+    assert limit == pytest.approx(expected, rel=0.01)
 
 
 def stationary_scene_data():

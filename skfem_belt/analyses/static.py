@@ -80,26 +80,44 @@ class StaticNotes:
 def static_equilibrium(model, load_steps, settings, progress=None, notes=None):
     """The equilibrium at the full load by load stepping (``resolved_static``: again with
     shorter steps where a step jumps), from the reference configuration.  If that fails on a
-    model with roll contact, the load path is solved with a softer penalty and the penalty
-    raised back at the full load (``stiffen``); the returned ``LoadPath`` then ends with
-    the states of that continuation at load factor 1.  Raises ``SolverError`` (with the
-    direct attempt's partial path) if both fail."""
+    model with roll contact, or ends in a state off the pulleys (``diagnostics.off_pulleys``:
+    a load step that passed the belt through a pulley; solved again with ``MORE_STEPS`` times
+    the steps first), the load path is solved with a softer penalty and the penalty raised
+    back at the full load (``stiffen``); the returned ``LoadPath`` then ends with the states
+    of that continuation at load factor 1.  Raises ``SolverError`` (with the direct attempt's
+    partial path) if both fail, or if every path ends off the pulleys (naming that)."""
     notes = StaticNotes() if notes is None else notes
+
+    def on_pulleys(path, warning=None):
+        lost = diagnostics.off_pulleys(model, model.expand(path.final, path.load[-1]))
+        if lost:
+            raise OffPulleys(f"static state: {lost}", last=path)
+        return path, warning
+
+    contact = model.term_of(RollContact)
     try:
-        path, warning = resolved_static(model, load_steps, settings, progress)
+        path, warning = on_pulleys(*resolved_static(model, load_steps, settings, progress))
     except NonFiniteLoadStep:
         raise                 # NaN or Inf: no softer contact penalty is tried
     except SolverError as err:
-        contact = model.term_of(RollContact)
         if contact is None:
             raise
         failure = err
+        if isinstance(err, OffPulleys):
+            try:
+                path, warning = on_pulleys(*resolved_static(
+                    model, MORE_STEPS * load_steps, settings, progress))
+            except SolverError:
+                pass
+            else:
+                notes.warnings += [warning] if warning else []
+                return path
     else:
         notes.warnings += [warning] if warning else []
         return path
 
     def solve():
-        return resolved_static(model, load_steps, settings, progress)
+        return on_pulleys(*resolved_static(model, load_steps, settings, progress))
 
     def resolve(state):
         path, warning = state
@@ -109,7 +127,7 @@ def static_equilibrium(model, load_steps, settings, progress=None, notes=None):
         if not result.converged:
             raise SolverError(result.reason)
         path.append(1.0, result.x, result.iterations)
-        return path, warning
+        return on_pulleys(path, warning)
 
     try:
         (path, warning), values = stiffen(contact, "c_c", solve, resolve)
@@ -118,6 +136,13 @@ def static_equilibrium(model, load_steps, settings, progress=None, notes=None):
     notes.warnings += [warning] if warning else []
     notes.continuation["c_c"] = values
     return path
+
+
+MORE_STEPS = 4            # load steps, times the scene's, for a path that ended off the pulleys
+
+
+class OffPulleys(SolverError):
+    """A solved state in which the belt has left pulleys its path wraps; ``last``: its path."""
 
 
 class StaticProblem:

@@ -21,11 +21,11 @@ from ..contact import RollContact
 from ..postprocess import mean_axial_force
 from ..pulleys import Pulleys
 from ..solvers.continuation import stiffen
-from ..solvers.load_path import resolved_static
 from ..solvers.newton import SolverError, newton
 from ..solvers.stationary import CriticalSpeed, continue_in_speed, zero_drift_speed
 from ..scene import ANALYSIS
 from ..terms import GaugeSpring
+from .static import StaticNotes, static_equilibrium
 from .common import Clock, Result, finish, newton_settings, warn, write_state
 
 
@@ -52,14 +52,15 @@ def stationary_state(scene, model, v0, progress=None, start=None):
         return _from_start(scene, model, v0, start, settings, info)
     if scene["pulley"]:
         return _steady_drive(scene, model, v0, settings, info, progress)
+    notes = StaticNotes()
     try:
-        static, warning = resolved_static(model, analysis["load_steps"], settings, progress)
+        static = static_equilibrium(model, analysis["load_steps"], settings, progress, notes)
     except SolverError as err:
         path = err.last
         info["newton_iterations"] = path.newton_iterations
         return path.final, info, str(err)
     info["newton_iterations"] = static.newton_iterations
-    info["warnings"] += [warning] if warning else []
+    info["warnings"] += notes.warnings
     if v0 == 0.0:
         return static.final, info, None
     try:
@@ -84,13 +85,13 @@ def stationary_state(scene, model, v0, progress=None, start=None):
 @dataclass
 class SteadyDrive:
     """A solved steady state of a belt drive: the unknowns z, the drift-free transport speed,
-    the Newton iterations spent on it (static state included) and the static state's warning
-    (None if none)."""
+    the Newton iterations spent on it (static state included) and the static state's
+    warnings."""
 
     z: np.ndarray
     v0: float
     newton_iterations: int
-    warning: str = None
+    warnings: list
 
 
 def _steady_drive(scene, model, v0, settings, info, progress):
@@ -121,39 +122,52 @@ def _steady_drive(scene, model, v0, settings, info, progress):
         return model.initial(), info, ("a stationary belt drive needs transport elements "
                                        "([transport]) on a closed belt held only by its pulleys")
 
-    def steady_from(static, warning):
+    def steady_from(static, warnings=()):
         v_steady, z, count = _drive_state(model, static.final, v0, gauge, contact, settings)
-        return SteadyDrive(z, v_steady, static.newton_iterations + count, warning)
+        return SteadyDrive(z, v_steady, static.newton_iterations + count, list(warnings))
 
     def resolve(state):
         v_steady, z, count = zero_drift_speed(model, state.z, v0, gauge, settings,
                                               start=(state.z, state.v0))
-        return SteadyDrive(z, v_steady, state.newton_iterations + count, state.warning)
+        return SteadyDrive(z, v_steady, state.newton_iterations + count, state.warnings)
 
     def solved(state):
-        stall = stalled(model, state.z, static.final if static is not None else state.z,
-                        contact)
+        lost = diagnostics.off_pulleys(model, model.expand(model.split_stationary(state.z)[0]))
+        if lost:
+            return state.z, info, f"the steady state lost contact: {lost}" + (
+                f"; {beyond}" if (beyond := above_critical_speed(model, static.final, v0))
+                else "")
+        stall = stalled(model, state.z, static.final, contact, v0)
         if stall:
             return state.z, info, stall
         return _solved(state, v0, info)
 
-    static = None
+    notes = StaticNotes()
     try:
-        static, warning = resolved_static(model, load_steps, settings, progress)
-        return solved(steady_from(static, warning))
+        static = static_equilibrium(model, load_steps, settings, progress, notes)
+    except SolverError as err:
+        info["newton_iterations"] = err.last.newton_iterations
+        return err.last.final, info, str(err)
+    if v0 == 0.0:
+        # a drive at rest (no transport terms): its steady state is the static state
+        return solved(SteadyDrive(static.final, 0.0, static.newton_iterations, notes.warnings))
+    try:
+        return solved(steady_from(static, notes.warnings))
     except SolverError as err:
         failure = err
-    if static is not None:
-        slipping = gross_slip(model, static.final, contact)
-        if slipping:
-            return static.final, info, slipping
+    stop = (above_critical_speed(model, static.final, v0)
+            or gross_slip(model, static.final, contact, v0))
+    if stop:
+        info["newton_iterations"] = static.newton_iterations
+        return static.final, info, stop
     if contact is not None:
-        # the penalty for any failure, statics included; the creep coefficient once a static
-        # state exists (statics has no friction: that state serves every c_cT)
-        continuations = {"c_c": lambda: steady_from(*resolved_static(model, load_steps,
-                                                                     settings, progress))}
-        if static is not None:
-            continuations["c_cT"] = lambda: steady_from(static, warning)
+        # the penalty: its continuation solves the static state again at each value (the
+        # static phase as the static analysis solves it); the creep coefficient from this
+        # static state (statics has no friction: it serves every c_cT)
+        continuations = {
+            "c_c": lambda: steady_from(static_equilibrium(model, load_steps, settings,
+                                                          progress)),
+            "c_cT": lambda: steady_from(static, notes.warnings)}
         for name, solve in continuations.items():
             try:
                 state, values = stiffen(contact, name, solve, resolve)
@@ -161,10 +175,6 @@ def _steady_drive(scene, model, v0, settings, info, progress):
                 continue
             info["continuation"] = {name: values}
             return solved(state)
-    if static is None:
-        path = failure.last
-        info["newton_iterations"] = path.newton_iterations
-        return path.final, info, str(failure)
     info["newton_iterations"] = static.newton_iterations
     passes = f"[analysis] active_set_passes (this run: {settings.max_passes})"
     if settings.max_passes >= DEFAULT_PASSES:
@@ -174,12 +184,38 @@ def _steady_drive(scene, model, v0, settings, info, progress):
                 f"{passes} may bring that start closer)")
     else:
         hint = f"; more {passes} may settle them" if "unsettled" in str(failure) else ""
-    return static.final, info, f"stationary belt drive: {failure}{hint}"
+    return static.final, info, (f"stationary belt drive: {failure}{hint}"
+                                + iterate_contact(model, contact, failure.last))
+
+
+def iterate_contact(model, contact, last):
+    """What the contact of a failed steady solve's last iterate ``last`` = (z, v0) says about
+    its tangent, or "": a belt lifted off a pulley floats (nothing holds it in the pulley's
+    normal direction), and a wrap on which no point sticks fixes neither its pulley's angular
+    velocity nor the drift-free transport speed (saturated friction does not depend on
+    them): either makes the tangent singular."""
+    if contact is None or not isinstance(last, tuple):
+        return ""
+    z, v0 = last
+    q, v = model.split_stationary(z)
+    q_full, v_full = model.expand(q), model.expand_rate(v)
+    touching = contact.points_per_pulley(model, q_full, v_full, None)
+    sticking = contact.sticking_per_pulley(model, q_full, v_full, None, v0)
+    names = [p.name for p in model.term_of(Pulleys).pulleys]
+    wrapped = sorted({r.pulley for r in model.regions if r.kind == "wrap"})
+    off = [names[k] for k in wrapped if touching[k] == 0]
+    slipping = [names[k] for k in wrapped if touching[k] > 0 and sticking[k] == 0]
+    said = ([f"the belt touches no point of {', '.join(off)} (Newton lifted it off: it "
+             "floats there)"] if off else []) + (
+        [f"no contact point sticks on {', '.join(slipping)} (the belt slips on the whole "
+         "wrap: saturated friction fixes neither the pulley's speed nor the transport "
+         "speed)"] if slipping else [])
+    return f"; at the last iterate (v0 = {v0:.4g} m/s) {' and '.join(said)}" if said else ""
 
 
 def _solved(state, v0, info):
     info["newton_iterations"] += state.newton_iterations
-    info["warnings"] += [state.warning] if state.warning else []
+    info["warnings"] += state.warnings
     info.update(v0=state.v0, v0_prescribed=v0, speed_factor=1.0)
     return state.z, info, None
 
@@ -231,18 +267,21 @@ def _vector_law_state(model, z_static, v0, gauge, contact, settings, torque, pre
     return v_steady, z, count + more
 
 
-def gross_slip(model, z_static, contact):
+def gross_slip(model, z_static, contact, v0):
     """The message for a load torque above what friction can transmit, or None.
 
-    The capstan (Euler-Eytelwein) limit of a pulley wrapped by the angle theta: the tight and
-    slack side tensions satisfy N_t / N_s <= exp(mu theta), with N_t + N_s = 2 N_0 (N_0 the
-    static pretension, the mean axial force of the spans), so the tension difference it
-    transmits is at most 2 N_0 tanh(mu theta / 2).  A load torque T on a pulley of radius r
-    needs the difference T / (r + H/2) on every pulley that passes torque on (the driving
-    ones and the loaded ones; an idler passes none), so the first of them to slip is the one
-    of least wrap: on a drive of unequal pulleys, the small one.  An estimate (belt inertia,
-    bending and the penalty contact's compliance are left out); a load within 5 % of it may or
-    may not slip."""
+    The capstan (Euler-Eytelwein) limit of a pulley wrapped by the angle theta, for a belt at
+    speed v0: per unit angle the pulley's normal force on the belt is N - rhoA v0^2 (the
+    centrifugal force takes its share), and friction acting at the pulley's radius r changes
+    the centreline's tension N by r / (r + H/2) of itself (the moment balance about the centre),
+    so the tight and slack side tensions satisfy (N_t - m v0^2) / (N_s - m v0^2) <=
+    exp(mu_r theta), mu_r = mu r / (r + H/2).  With N_t + N_s = 2 N_0 (N_0 the static
+    pretension, the mean axial force of the spans) the tension difference it transmits is at
+    most 2 (N_0 - m v0^2) tanh(mu_r theta / 2).  A load torque T on a pulley needs the
+    difference T / (r + H/2) on every pulley that passes torque on (the driving ones and the
+    loaded ones; an idler passes none), so the first of them to slip is the one of least
+    wrap: on a drive of unequal pulleys, the small one.  An estimate (bending and the penalty
+    contact's compliance are left out); a load within 5 % of it may or may not slip."""
     drive = model.term_of(Pulleys)
     if contact is None or drive is None or not model.regions:
         return None
@@ -250,34 +289,54 @@ def gross_slip(model, z_static, contact):
     spans = [r for r in model.regions if r.kind == "span"]
     pretension = max(float(np.mean([mean_axial_force(model, q, r.start, r.end)
                                     for r in spans])), 0.0)
-    radius_offset = 0.5 * model.section.thickness
-    wraps = {}                          # pulley -> wrap angle, of those that pass torque on
+    centrifugal = model.section.rhoA * v0 ** 2
+    offset = 0.5 * model.section.thickness
+    wraps = {}                          # pulley -> mu_r theta, of those that pass torque on
     for k, pulley in enumerate(drive.pulleys):
         if pulley.driven or pulley.load_torque is not None:
             wrap = sum(r.end - r.start for r in model.regions
                        if r.kind == "wrap" and r.pulley == k)
-            wraps[k] = wrap / (pulley.radius + radius_offset)
+            wraps[k] = contact.mu * pulley.radius * wrap / (pulley.radius + offset) ** 2
     if not wraps:
         return None
-    theta = min(wraps.values())
-    # pulleys of equal wrap (within 1 %) slip together: name a loaded one, the one that falls
+    grip = min(wraps.values())
+    # pulleys of equal grip (within 1 %) slip together: name a loaded one, the one that falls
     # behind
-    weakest = min(wraps, key=lambda k: (wraps[k] > 1.01 * theta, drive.pulleys[k].driven))
-    difference = 2.0 * pretension * np.tanh(0.5 * contact.mu * theta)
+    weakest = min(wraps, key=lambda k: (wraps[k] > 1.01 * grip, drive.pulleys[k].driven))
+    weak = drive.pulleys[weakest]
+    difference = 2.0 * max(pretension - centrifugal, 0.0) * np.tanh(0.5 * grip)
+    theta = grip * (weak.radius + offset) / (contact.mu * weak.radius)
     for pulley in drive.pulleys:
         if pulley.load_torque is None:
             continue
-        limit = (pulley.radius + radius_offset) * difference
+        limit = (pulley.radius + offset) * difference
         load = abs(pulley.load_torque.final)
         if load > 0.95 * limit:
             return (f"the load torque {load:.3g} N m exceeds what friction transmits (about "
-                    f"{limit:.3g} N m: mu = {contact.mu:g}, wrap {np.degrees(theta):.0f} deg, "
-                    f"pretension {pretension:.3g} N): the belt slips on "
-                    f"{drive.pulleys[weakest].name}")
+                    f"{limit:.3g} N m: 2 (N0 - rhoA v0^2) tanh(mu r / (r + H/2) theta / 2) "
+                    f"(r + H/2) with mu = {contact.mu:g}, wrap {np.degrees(theta):.0f} deg, "
+                    f"pretension N0 = {pretension:.3g} N, rhoA v0^2 = {centrifugal:.3g} N): "
+                    f"the belt slips on {weak.name}")
     return None
 
 
-def stalled(model, z, z_static, contact):
+def above_critical_speed(model, z_static, v0):
+    """The message for a transport speed at or above a span's critical speed in the static
+    state (``diagnostics.span_critical_speeds``), or "": there the centrifugal force rhoA v0^2
+    reaches the span's tension (up to (1 + eps)), the spans lose their transverse stiffness
+    and the wraps their contact pressure; a belt drive has no steady state on its pulleys."""
+    q = model.expand(model.split_stationary(z_static)[0])
+    for start, end, tension, critical in diagnostics.span_critical_speeds(model, q):
+        if abs(v0) >= critical:
+            return (f"the transport speed {abs(v0):.4g} m/s is above the critical speed "
+                    f"{critical:.4g} m/s of the span x = {start:.4g}-{end:.4g} m "
+                    f"(sqrt(N / ((1 + eps) rhoA)), static N = {tension:.4g} N): the "
+                    f"centrifugal force rhoA v0^2 = {model.section.rhoA * v0 ** 2:.4g} N lifts "
+                    "the belt off its pulleys (lost contact): no steady state")
+    return ""
+
+
+def stalled(model, z, z_static, contact, v0):
     """The message for a steady state in which a loaded pulley stands (nearly) still, or "".
 
     A load torque opposes the rotation, T times a regularised sign (``Pulley.load_sign``): above
@@ -296,7 +355,7 @@ def stalled(model, z, z_static, contact):
             continue
         realised = abs(pulley.load_sign(omega[k])[0])
         if realised < 0.99:
-            capstan = gross_slip(model, z_static, contact)
+            capstan = gross_slip(model, z_static, contact, v0)
             return (f"the drive stalls: {pulley.name} stands still (omega = {omega[k]:.2g} "
                     f"rad/s, {realised:.0%} of its load torque)" + (f"; {capstan}" if capstan
                                                                   else ""))

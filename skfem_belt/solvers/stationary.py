@@ -135,7 +135,7 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0
     ``start`` = (z, v0) of a nearby steady state (another friction law's), semi-smooth Newton
     on the law itself runs from there instead.  ``settled=False`` accepts a state solved on
     frozen branches that the law would still change (a start for another solve).  Returns
-    (v0, z, Newton iterations).
+    (v0, z, Newton iterations); a failure's ``SolverError.last`` is the last iterate (z, v0).
     """
     n = model.n
     rows = model.pattern.reduced[gauge.position_dofs]
@@ -179,8 +179,8 @@ def zero_drift_speed(model, z0, v0, gauge, settings=NewtonSettings(), torque=1.0
         result = newton(evaluate, np.append(z0, v0), settings, scale, model.force_scale,
                         branches=branches, active=active)
     if not result.converged:
-        raise SolverError(f"no drift-free steady state ({result.reason})")
+        raise SolverError(f"no drift-free steady state ({result.reason})", last=split(result.x))
     if settled and not result.settled:
-        raise SolverError(f"no drift-free steady state: {result.reason}")
+        raise SolverError(f"no drift-free steady state: {result.reason}", last=split(result.x))
     z, v = split(result.x)
     return float(v), z, result.iterations
