@@ -15,7 +15,9 @@ mean tangential displacement of the nodes, ``postprocess.tangential_displacement
 
 Since d_dot = -(v0 - v0_drift_free), the drift obeys  d'' + k_p d' + k_i d = -(d/dt) (v_follow -
 v0_drift_free): critically damped with time constant T, and the integral settles at the
-drift-free speed's offset.  ``ContactDriftWatch`` warns when contact reaches elements coarser
+drift-free speed's offset.  T must be short against the time in which a slip of the belt
+(a start faster than friction accelerates the belt) moves its configuration out of the fine
+mesh regions, and long against the time step (``DriftControl.gains``).  ``ContactDriftWatch`` warns when contact reaches elements coarser
 than those the contact regions started on.
 """
 import numpy as np
@@ -23,23 +25,33 @@ import numpy as np
 from .postprocess import tangential_displacement
 
 
+STEPS = 25             # time steps per time constant at least: k_p h <= 4 pi / STEPS = 0.5
+
+
 class DriftControl:
     """An observer of the time loop that steers ``model.transport`` after each accepted step."""
 
-    def __init__(self, model, time_constant=1.0):
+    def __init__(self, model, time_constant=0.1):
         if not time_constant > 0.0:
             raise ValueError(f"the drift control's time constant must be positive, got "
                              f"{time_constant!r}")
         self.model = model
         self.transport = model.transport
-        omega = 2.0 * np.pi / time_constant
-        self.gain, self.integral_gain = 2.0 * omega, omega**2
+        self.time_constant = time_constant
         self.integral = 0.0                  # int d dt [m s]
+
+    def gains(self, h):
+        """(k_p, k_i) for a step of h [s]: omega_c = 2 pi / T with T at least ``STEPS`` steps,
+        since the loop is closed once per step (d_{n+1} = d_n - h k_p d_n + ...: k_p h must
+        stay well below 1)."""
+        omega = 2.0 * np.pi / max(self.time_constant, STEPS * h)
+        return 2.0 * omega, omega ** 2
 
     def __call__(self, step):
         drift = tangential_displacement(self.model, self.model.expand(step.q))
         self.integral += drift * step.h
-        correction = self.gain * drift + self.integral_gain * self.integral
+        gain, integral_gain = self.gains(step.h)
+        correction = gain * drift + integral_gain * self.integral
         # reached over one step from the correction in force now: v0 stays continuous
         self.transport.steer(step.t, correction, max(step.h, 1e-12))
 

@@ -945,7 +945,8 @@ def test_stationary_drive_with_the_vector_law_matches_the_long_dynamic_run(long_
     torsional oscillation still decays); the transport speed against the dynamic run's v0 at
     5 s plus the drift rate of its configuration through the mesh over 4-5 s
     (tangential_displacement): the speed at which nothing drifts.  The run's v0 follows the
-    driver with drift control ([transport] drift_time = 1 s), which has taken out all but
+    driver with drift control (measured with [transport] drift_time = 1 s, then the default;
+    the default 0.1 s tracks the drift-free speed closer), which has taken out all but
     4.5e-6 m/s of the drift (without it 4.5e-3 m/s, the speed following the driver alone being
     1.254529 m/s), so the tolerance is absolute: 2e-4 m/s, 1.6e-4 relative, a few times the
     relative difference of the omegas, 5e-5, as the run still settles.  Measured: omega

@@ -34,9 +34,13 @@ def test_drift_control_holds_the_belt_drive_in_its_mesh(tmp_path, drift_free_spe
     """follow alone (v0 = R omega / stretch) is 2.4 mm/s faster than the drift-free speed, so
     the configuration would drift 2.4 mm per second (44 mm take the contact out of the fine
     mesh); steered, the drift stays under 2.5 mm through the spin-up and under 0.5 mm after
-    it, and the mean v0 settles on the drift-free speed."""
+    it, and the speed at which nothing drifts in the run, the mean v0 over 2.5-3.5 s plus the
+    drift's rate over that time, is the drift-free speed (earlier the drive is still settling
+    from its spin-up: over 1.5-2.5 s the driven omega is 3e-4 above its final value, and a
+    control of 0.1 s follows the drift-free speed of that moment, 3e-4 above the final).
+    """
     scene = sb.load_scene(EXAMPLES / "paper_belt_drive_ale.toml",
-                          overrides=[("analysis.t_end", 2.5), ("analysis.output_every", 1000)])
+                          overrides=[("analysis.t_end", 3.5), ("analysis.output_every", 1000)])
     model = sb.build_model(scene)
     follow = model.transport.function.final
     assert follow - drift_free_speed > 2e-3
@@ -45,7 +49,9 @@ def test_drift_control_holds_the_belt_drive_in_its_mesh(tmp_path, drift_free_spe
     drift, t = history["tangential_displacement"], history["t"]
     assert np.abs(drift).max() < 2.5e-3
     assert np.abs(drift[t >= 2.0]).max() < 5e-4
-    assert np.abs(history["v0"][t >= 1.5].mean() - drift_free_speed) < 3e-4
+    late = t >= 2.5
+    rate = np.polyfit(t[late], drift[late], 1)[0]
+    assert np.abs(history["v0"][late].mean() + rate - drift_free_speed) < 3e-4
     assert result.summary["warnings"] == []
 
 
