@@ -64,6 +64,8 @@ def span_critical_speed(tension):
 
 
 SPAN_CRITICAL = span_critical_speed(SPAN_TENSION)                                 # m/s
+_LONG = tomllib.loads((SCENES / "long_spans.toml").read_text())
+_SOFT = tomllib.loads((SCENES / "soft_belt.toml").read_text())
 # The paper's belt and drive
 THICKNESS = 0.01                  # m
 DRIVER_OMEGA = 12.0               # rad/s at full speed
@@ -363,6 +365,86 @@ def monotone_sweep(loads):
     return check
 
 
+def catenary(outcomes):
+    """Both spans of the long-span drive against the catenary through their lowest point,
+    y = y_m + (H / w) (cosh(w (x - x_m) / H) - 1): H the axial force there (the tangent is
+    horizontal), w = rhoA g / (1 + H / EA) the weight per stretched length.  The points 0.3 m
+    or more from the spans' ends (the bending boundary layer sqrt(EI / N) is 0.03 m)."""
+    main = outcomes[0]
+    x, rx, ry, force = (main.column("profile", c) for c in ("x", "rx", "ry", "axial_force"))
+    belt = _LONG["belt"]
+    section = belt["width"] * belt["thickness"]
+    rhoA, EA = belt["density"] * section, belt["E"] * section
+    span = _LONG["pulley"][1]["center"][0] - _LONG["pulley"][0]["center"][0]
+    wrap = np.pi * (_LONG["pulley"][0]["radius"] + belt["thickness"] / 2)
+    errors, measured = [], []
+    for start in (0.0, span + wrap):
+        keep = (x > start + 0.3) & (x < start + span - 0.3)
+        order = np.argsort(rx[keep])
+        X, Y, N = rx[keep][order], ry[keep][order], force[keep][order]
+        k = int(np.clip(np.argmin(Y), 1, len(Y) - 2))
+        a, b, c = np.polyfit(X[k - 1:k + 2], Y[k - 1:k + 2], 2)
+        x_m = -b / (2 * a)
+        y_m = np.polyval((a, b, c), x_m)
+        H = float(np.interp(x_m, X, N))
+        w = rhoA * -_LONG["gravity"]["g"][1] / (1 + H / EA)
+        shape = y_m + H / w * (np.cosh(w * (X - x_m) / H) - 1)
+        sag = Y.max() - y_m
+        errors.append(float(np.max(np.abs(Y - shape)) / sag))
+        measured.append(f"sag {sag:.4g} m at H = {H:.4g} N: max |y - catenary| "
+                        f"{errors[-1]:.2%} of it")
+    return max(errors) < 0.01, "; ".join(measured)
+
+
+def soft_belt_tension(outcomes):
+    """The soft belt without gravity: its spans' tension is N = EA dL / L (the closed form of
+    benchmarks/hard/soft_belt.toml), the mean axial force within 1 %."""
+    belt = _SOFT["belt"]
+    EA = belt["E"] * belt["width"] * belt["thickness"]
+    driver, driven = _SOFT["pulley"]
+    length = (2 * np.pi * (driver["radius"] + belt["thickness"] / 2)
+              + 2 * (driven["center"][0] - driver["center"][0]))
+    expected = EA * 2 * abs(driver["shift"][0]) / length
+    mean, peak = mean_axial_force(outcomes[0])
+    error = abs(mean - expected) / expected
+    return (error < 0.01, f"axial force mean {mean:.5g} N, max {peak:.5g} N against EA dL / L "
+            f"= {expected:.5g} N ({error:.2%})")
+
+
+def at_rest(outcomes):
+    """A drive whose driver stands: the free pulley stands and the belt passes no torque."""
+    omega, torque = (outcomes[0].pulley("driven", k) for k in ("omega", "torque"))
+    return (abs(omega) < 1e-9 and abs(torque) < 1e-6,
+            f"driven omega {omega:.2g} rad/s, torque {torque:.2g} N m (exact 0)")
+
+
+def ratio_at(driver_omega, load=0.0):
+    """A stationary drive of equal pulleys at ``driver_omega``: the driven pulley turns at it
+    up to creep (either way unloaded: gravity and the penalty's penetration shift it by
+    1e-4 or less) and its torque balances the load."""
+    def check(outcomes):
+        main = outcomes[0]
+        omega, torque = main.pulley("driven", "omega"), main.pulley("driven", "torque")
+        slip = 1 - omega / driver_omega
+        creeps = abs(slip) < CREEP if load == 0.0 else 0 <= slip < CREEP
+        return (creeps and abs(torque - load) / max(load, 1.0) < BALANCE,
+                f"driven omega {omega:.6g} rad/s ({slip:.2%} below {driver_omega:g}); torque "
+                f"{torque:.4g} N m against the load {load:g} N m")
+    return check
+
+
+def same_late_state(outcomes):
+    """The run against its reference over 0.8-1 s: the driven omega within 1 % (creep) and the
+    friction power within 10 W (the creep's own is a few W)."""
+    case, reference = outcomes
+    omega, omega_ref = (late_mean(o, "driven.omega", 0.8) for o in outcomes)
+    power, power_ref = (late_mean(o, "friction_power", 0.8) for o in outcomes)
+    error = abs(omega - omega_ref) / omega_ref
+    return (error < CREEP and abs(power - power_ref) < 10.0,
+            f"driven omega {omega:.5g} rad/s over 0.8-1 s against {omega_ref:.5g} ({error:.2%}); "
+            f"friction power {power:.3g} W against {power_ref:.3g} W")
+
+
 def finished(outcomes):
     return True, "finished"
 
@@ -525,7 +607,87 @@ def cases():
     return out
 
 
-CASES = cases()
+def driver_speed(omega):
+    """The paper drive's driver ramp, to ``omega`` [rad/s] over 0.05-0.6 s."""
+    return {"pulley.driver.omega": {"times": [0.05, 0.6], "values": [0.0, omega]}}
+
+
+# issue 22: mu = 0.05 on the tangential law with a thin belt on 5 mm contact elements; a
+# dynamic run settles at 11.9875 rad/s carrying 0.3 N m (issue 22); the capstan limit is
+# about 0.45 N m
+LOW_FRICTION = {"contact.mu": 0.05, "contact.friction": "tangential", "belt.EI": 1e-4,
+                "mesh": {"contact_size": 0.005, "span_size": 0.05}}
+LOW_FRICTION_LOADS = (0.0, 0.1, 0.2, 0.3)
+THIN = {"belt.EI": 1e-3}                  # N m^2, the fast belts: 1/67 of the paper's
+NO_GRAVITY = {"gravity": {"g": [0.0, 0.0]}}
+
+
+def round_two_cases():
+    """Issue 22's classes: low friction, fast belts, long spans, soft belts, abrupt starts."""
+    long_spans, soft = SCENES / "long_spans.toml", SCENES / "soft_belt.toml"
+    abrupt = SCENES / "abrupt_start.toml"
+    return [
+        Case("low friction mu = 0.05, 5 mm: stationary load sweep 0-0.3 N m", "low friction",
+             PAPER, [paper_stationary(m, **LOW_FRICTION) for m in LOW_FRICTION_LOADS],
+             monotone_sweep(LOW_FRICTION_LOADS),
+             "balance law: torque on the driven pulley = load, omega falls with the load (a "
+             "dynamic run carries 0.3 N m at 11.9875 rad/s)"),
+        Case("low friction mu = 0.05, 5 mm, 1 N m: stationary", "low friction", PAPER,
+             [paper_stationary(1.0, **LOW_FRICTION)], None,
+             "capstan limit 2 (N0 - rhoA v0^2) tanh(mu r / (r + H/2) pi / 2) (r + H/2), about "
+             "0.45 N m, below the load: no steady state",
+             stop="exceeds what friction transmits", ci=True),
+        Case("fast belt 52 rad/s, vector: stationary", "fast belts", PAPER,
+             [{**STATIONARY, **THIN, **driver_speed(52.0)}], ratio_at(52.0),
+             "closed form: the driven pulley at the driver's speed up to 1 % creep; torque "
+             "balance (45 and 56 rad/s converge)"),
+        Case("fast belt 30 rad/s, tangential: stationary", "fast belts", PAPER,
+             [{**STATIONARY, **THIN, **driver_speed(30.0), "contact.friction": "tangential"}],
+             ratio_at(30.0), "closed form: the driven pulley at the driver's speed up to 1 % "
+             "creep; torque balance"),
+        Case("fast belt 80 rad/s, above the critical speed: stationary", "fast belts", PAPER,
+             [{**STATIONARY, **THIN, **driver_speed(80.0)}], None,
+             "closed form: v0 = 8.4 m/s above the spans' sqrt(N / ((1 + eps) rhoA)) = 6 m/s: "
+             "the centrifugal force lifts the belt off, no steady state",
+             stop="above the critical speed", ci=True),
+        Case("driver at rest: stationary", "fast belts", PAPER,
+             [{**STATIONARY, **THIN, "pulley.driver.omega": 0.0}], at_rest,
+             "closed form: nothing turns, no torque", ci=True),
+        Case("long spans 3 m: static", "long spans", long_spans, [STATIC], catenary,
+             "closed form: both sagging spans on the catenary through their lowest point, "
+             "within 1 % of the sag", ci=True),
+        Case("long spans 3 m: stationary", "long spans", long_spans, [STATIONARY],
+             ratio_at(DRIVER_OMEGA), "closed form: the driven pulley at the driver's speed up "
+             "to 1 % creep; torque balance", ci=True),
+        Case("soft belt E = 1e5 Pa, no gravity: static", "soft belts", soft,
+             [{**STATIC, **NO_GRAVITY}], soft_belt_tension,
+             "closed form: N = EA dL / L = 4.97 N", ci=True),
+        Case("soft belt E = 1e5 Pa: static", "soft belts", soft,
+             [STATIC, {**STATIC, "mesh": {"contact_size": 0.01, "span_size": 0.05}}],
+             same_tension, "refined: a finer uniform mesh (10 mm wraps, 50 mm spans), mean "
+             "axial force within 1 %", ci=True),
+        Case("soft belt E = 1e5 Pa, 0.3 N m: stationary", "soft belts", soft,
+             [paper_stationary(0.3)], steady_matches_load(0.3),
+             "balance law: the torque on the driven pulley = load (capstan limit about "
+             "0.76 N m, critical speed 2.5 m/s against v0 = 1.19 m/s: a steady state exists)"),
+        Case("abrupt start 0 -> 12 rad/s in 0.1 ms: transport against standard", "abrupt start",
+             abrupt, [{"transport": {"follow": "driver"},
+                       "mesh": {"file": "paper_ale_40.vtu"}}, {}], same_late_state,
+             "other element: the standard element on the same scene (driven omega within 1 %, "
+             "friction power within 10 W over 0.8-1 s)"),
+    ]
+
+
+def steady_matches_load(load):
+    def check(outcomes):
+        torque = outcomes[0].pulley("driven", "torque")
+        return (abs(torque - load) / max(load, 1.0) < BALANCE,
+                f"driven torque {torque:.4g} N m against the load {load:g} N m, omega "
+                f"{outcomes[0].pulley('driven', 'omega'):.6g} rad/s")
+    return check
+
+
+CASES = cases() + round_two_cases()
 
 
 # ---- the report -----------------------------------------------------------------------------

@@ -1,6 +1,7 @@
 """Stationary (quasi-static) analysis of an axially moving belt, eq 31.
 
-A span or loop: static state, then continuation in the transport speed up to v0, stopping at
+The static state is the static analysis's (``analyses.static.static_equilibrium``).  A span
+or loop: static state, then continuation in the transport speed up to v0, stopping at
 a critical speed.  A belt drive: static state, then straight to the steady state at the
 final speeds and loads (``_steady_drive``): free pulleys turn at the angular velocity their
 torque balance asks for, and the transport speed is the one at which nothing drifts through
@@ -106,6 +107,13 @@ def _steady_drive(scene, model, v0, settings, info, progress):
     speed the load torques may be stepped up instead (``LOAD_STEPS``): the adhesion arcs
     renew at any load, so that path ends in the same state.
 
+    The static state is the static analysis's (``static_equilibrium``): where that converges,
+    this gets past it.  A steady state off the pulleys is refused (``diagnostics.off_pulleys``),
+    and so is a steady solve that fails at a transport speed above a span's critical speed
+    (``above_critical_speed``: lost contact) or at a load above the capstan limit
+    (``gross_slip``); another failure says what the contact of the last iterate makes
+    singular (``iterate_contact``).
+
     Where that fails with a steady state in reach (no gross slip), the contact law is
     softened and stiffened back (``solvers.continuation.stiffen``): first the penalty c_c
     (a stiff penalty's tiny basin), then the creep coefficient c_cT (the sharp Coulomb
@@ -134,9 +142,9 @@ def _steady_drive(scene, model, v0, settings, info, progress):
     def solved(state):
         lost = diagnostics.off_pulleys(model, model.expand(model.split_stationary(state.z)[0]))
         if lost:
-            return state.z, info, f"the steady state lost contact: {lost}" + (
-                f"; {beyond}" if (beyond := above_critical_speed(model, static.final, v0))
-                else "")
+            beyond = above_critical_speed(model, static.final, v0)
+            return state.z, info, (f"the steady state lost contact: {lost}"
+                                   + (f"; {beyond}" if beyond else ""))
         stall = stalled(model, state.z, static.final, contact, v0)
         if stall:
             return state.z, info, stall
