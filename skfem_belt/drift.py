@@ -25,7 +25,7 @@ import numpy as np
 from .postprocess import tangential_displacement
 
 
-STEPS = 25             # time steps per time constant at least: k_p h <= 4 pi / STEPS = 0.5
+STEPS = 100            # time steps per time constant at least: omega_c h <= 2 pi / STEPS
 
 
 class DriftControl:
@@ -41,9 +41,11 @@ class DriftControl:
         self.integral = 0.0                  # int d dt [m s]
 
     def gains(self, h):
-        """(k_p, k_i) for a step of h [s]: omega_c = 2 pi / T with T at least ``STEPS`` steps,
-        since the loop is closed once per step (d_{n+1} = d_n - h k_p d_n + ...: k_p h must
-        stay well below 1)."""
+        """(k_p, k_i) for a step of h [s]: omega_c = 2 pi / T with T at least ``STEPS`` steps.
+        The loop is closed once per step, a step late (d_{n+1} = d_n - h k_p d_n + ...): a
+        sampled control wants its crossover well below the sampling rate, and v0 steered
+        within a few steps moves the belt's displacement error estimate (the step control's)
+        with it."""
         omega = 2.0 * np.pi / max(self.time_constant, STEPS * h)
         return 2.0 * omega, omega ** 2
 

@@ -201,7 +201,7 @@ TRANSPORT = Table("transport", "axial transport speed of the material through th
                   "dynamic run steered to the drift-free speed (drift_time)"),
     "drift_time": Key("number", "with follow, in dynamic runs: time constant of the control "
                       "that steers v0 to the speed at which the belt's shape does not drift "
-                      "through the mesh (drift.py; at least 25 time steps); 0 switches it off",
+                      "through the mesh (drift.py; at least 100 time steps); 0 switches it off",
                       unit="s", default=0.1,
                       minimum=0.0),
     "form": Key("string", "transport terms as eq 30 or as eq 29 with its surface terms",

@@ -37,7 +37,8 @@ def test_drift_control_holds_the_belt_drive_in_its_mesh(tmp_path, drift_free_spe
     it, and the speed at which nothing drifts in the run, the mean v0 over 2.5-3.5 s plus the
     drift's rate over that time, is the drift-free speed (earlier the drive is still settling
     from its spin-up: over 1.5-2.5 s the driven omega is 3e-4 above its final value, and a
-    control of 0.1 s follows the drift-free speed of that moment, 3e-4 above the final).
+    control of 0.25 s (the default at dt = 2.5 ms) follows the drift-free speed of that
+    moment, 3e-4 above the final).
     """
     scene = sb.load_scene(EXAMPLES / "paper_belt_drive_ale.toml",
                           overrides=[("analysis.t_end", 3.5), ("analysis.output_every", 1000)])
