@@ -36,10 +36,9 @@ def test_drift_control_holds_the_belt_drive_in_its_mesh(tmp_path, drift_free_spe
     mesh); steered, the drift stays under 2.5 mm through the spin-up and under 0.5 mm after
     it, and the speed at which nothing drifts in the run, the mean v0 over 2.5-3.5 s plus the
     drift's rate over that time, is the drift-free speed (earlier the drive is still settling
-    from its spin-up: over 1.5-2.5 s the driven omega is 3e-4 above its final value, and a
-    control of 0.25 s (the default at dt = 2.5 ms) follows the drift-free speed of that
-    moment, 3e-4 above the final).
-    """
+    from its spin-up: over 1.5-2.5 s the driven omega is 3e-4 above its final value, and the
+    drift-free speed of that moment with it, which a control of a fraction of a second
+    follows)."""
     scene = sb.load_scene(EXAMPLES / "paper_belt_drive_ale.toml",
                           overrides=[("analysis.t_end", 3.5), ("analysis.output_every", 1000)])
     model = sb.build_model(scene)
