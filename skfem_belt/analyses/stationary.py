@@ -163,8 +163,10 @@ def _steady_drive(scene, model, v0, settings, info, progress):
         return solved(steady_from(static, notes.warnings))
     except SolverError as err:
         failure = err
+    # clearly above the capstan estimate: no steady state; within its uncertainty the
+    # continuations may find one
     stop = (above_critical_speed(model, static.final, v0)
-            or gross_slip(model, static.final, contact, v0))
+            or gross_slip(model, static.final, contact, v0, margin=1.05))
     if stop:
         info["newton_iterations"] = static.newton_iterations
         return static.final, info, stop
@@ -184,6 +186,9 @@ def _steady_drive(scene, model, v0, settings, info, progress):
             info["continuation"] = {name: values}
             return solved(state)
     info["newton_iterations"] = static.newton_iterations
+    slipping = gross_slip(model, static.final, contact, v0)
+    if slipping:
+        return static.final, info, slipping
     passes = f"[analysis] active_set_passes (this run: {settings.max_passes})"
     if settings.max_passes >= DEFAULT_PASSES:
         hint = ""                        # more passes than the default settle no further here
@@ -275,8 +280,9 @@ def _vector_law_state(model, z_static, v0, gauge, contact, settings, torque, pre
     return v_steady, z, count + more
 
 
-def gross_slip(model, z_static, contact, v0):
-    """The message for a load torque above what friction can transmit, or None.
+def gross_slip(model, z_static, contact, v0, margin=0.95):
+    """The message for a load torque above ``margin`` times what friction can transmit, or
+    None.
 
     The capstan (Euler-Eytelwein) limit of a pulley wrapped by the angle theta, for a belt at
     speed v0: per unit angle the pulley's normal force on the belt is N - rhoA v0^2 (the
@@ -319,7 +325,7 @@ def gross_slip(model, z_static, contact, v0):
             continue
         limit = (pulley.radius + offset) * difference
         load = abs(pulley.load_torque.final)
-        if load > 0.95 * limit:
+        if load > margin * limit:
             return (f"the load torque {load:.3g} N m exceeds what friction transmits (about "
                     f"{limit:.3g} N m: 2 (N0 - rhoA v0^2) tanh(mu r / (r + H/2) theta / 2) "
                     f"(r + H/2) with mu = {contact.mu:g}, wrap {np.degrees(theta):.0f} deg, "
