@@ -245,6 +245,12 @@ class PenetrationWatch:
         return deep_penetration(self.model, self.depth, self.pulley(), self.t)
 
 
+def _window_power(history, window, span, works):
+    """The mean power [W] of agents over the window of the rows, from their works' change
+    (what the scheme applied: exact where a sampled power aliases), into the belt > 0."""
+    return sum(history[name][window][-1] - history[name][window][0] for name in works) / span
+
+
 def _mean_tension(model, q_full):
     mesh = model.mesh
     return max(mean_axial_force(model, q_full, mesh.x[0], mesh.x[0] + mesh.length, 101), 0.0)
@@ -318,9 +324,9 @@ def steady_window(model, history, q_full):
     tension = _mean_tension(model, q_full)
     kinetic = sum(0.5 * p.inertia * history[f"{p.name}.omega"][window][[0, -1]]**2
                   for p in drive.pulleys if not p.driven)
-    taken = -history["load_power"][window].mean() + (
+    taken = -_window_power(history, window, span, ("load_work", "damping_work")) + (
         (kinetic[1] - kinetic[0]) / span if np.ndim(kinetic) else 0.0)
-    friction = history["friction_power"][window].mean()
+    friction = -_window_power(history, window, span, ("friction_work",))
     if friction > max(taken, 0.0) + IDLE_FRICTION * tension * speed:
         out.append(f"from t = {start:.4g} s to {t[-1]:.4g} s the contact dissipates "
                    f"{friction:.3g} W of friction power on average while the free pulleys take "

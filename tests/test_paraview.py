@@ -160,10 +160,12 @@ def test_a_stopped_run_does_not_append_its_start_after_later_frames(tmp_path, dr
 
 
 def test_frames_at_the_multiples_of_the_output_interval(tmp_path):
-    """The steps land on the frame times even where the step control cuts steps (the belt
-    lands on the driver at 0.0075 s), as the PVD reader sees them."""
+    """The steps land on the frame times even where the step control rejects and resizes
+    steps (time-error control: the belt lands on the driver at 0.0075 s), as the PVD reader
+    sees them."""
     scene = sb.Scene.from_file(DRIVE, overrides=[("analysis.t_end", 0.03),
-                                                 ("analysis.output_interval", 0.01)])
+                                                 ("analysis.output_interval", 0.01),
+                                                 ("analysis.time_tolerance", 1e-3)])
     result = sb.run(scene, out=tmp_path)
     reader = pv.PVDReader(tmp_path / "belt.pvd")
     assert reader.time_values == pytest.approx([0.0, 0.01, 0.02, 0.03], rel=1e-12, abs=1e-15)

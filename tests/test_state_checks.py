@@ -157,11 +157,13 @@ def overspeeding_start(tmp_path, omega_driven):
     return run(data, out), history(out)
 
 
-def test_a_free_pulley_faster_than_the_belt_and_idle_friction_are_warned_about(tmp_path):
+def test_a_free_pulley_faster_than_the_belt_is_warned_about(tmp_path):
+    """(The friction it dissipates while slowing down, 2.6 W by its work column, stays below
+    the idle bound, 0.1 of tension times belt speed: the kinetic energy it gives up goes mostly
+    into the belt; the sampled power column, aliased, read 10.5 W.)"""
     summary, h = overspeeding_start(tmp_path, 14.0)
     assert np.mean(h["driven.omega"]) > 13.0
     assert any("the free pulley driven turns at" in w for w in summary["warnings"])
-    assert any("spurious dissipative state" in w for w in summary["warnings"])
 
 
 def test_the_same_start_at_the_belts_speed_is_clean(tmp_path):
@@ -178,7 +180,8 @@ def test_the_steady_window_starts_at_the_last_change_of_a_prescribed_input():
     t = np.linspace(0.0, 1.0, 401)
     driver = np.interp(t, [0.05, 0.6], [0.0, 12.0])
     rows = {"t": t, "driver.omega": driver, "driven.omega": np.interp(t, [0.05, 0.7], [0.0, 12.0]),
-            "friction_power": np.full(t.size, 0.7), "load_power": np.zeros(t.size)}
+            "friction_work": -0.7 * t, "load_work": np.zeros(t.size),
+            "damping_work": np.zeros(t.size)}
 
     class History(dict):
         def __len__(self):
@@ -186,7 +189,13 @@ def test_the_steady_window_starts_at_the_last_change_of_a_prescribed_input():
 
     assert diagnostics.steady_window(model, History(rows), q) == []
     rows["driven.omega"] = np.where(t > 0.6, 12.6, rows["driven.omega"])
-    rows["friction_power"] = np.zeros(t.size)        # the reference state has no tension
+    rows["friction_work"] = np.zeros(t.size)         # the reference state has no tension
     (message,) = diagnostics.steady_window(model, History(rows), q)
     mean = np.mean(rows["driven.omega"][t >= 0.6])
     assert f"from t = 0.6 s to 1 s the free pulley driven turns at {mean:.4g} rad/s" in message
+    # 20 W of friction sustained with no load: a belt slipping with nothing to transmit
+    rows["driven.omega"] = np.where(t > 0.6, 12.0, rows["driven.omega"])
+    rows["friction_work"] = -20.0 * t
+    (message,) = diagnostics.steady_window(model, History(rows), q)
+    assert "dissipates 20 W of friction power on average" in message
+    assert "spurious dissipative state" in message
