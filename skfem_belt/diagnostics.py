@@ -27,9 +27,8 @@ failing.
 - ``normal_friction``: the vector law takes the whole relative velocity, so where the belt's
   surface moves along the roll's normal (v0 times the slope of the gap on a discrete wrap)
   friction has a normal part; its net share of the normal force, above ``NORMAL_FRICTION``,
-  changes the contact pressure by about as much (measured on the paper's stationary drive,
-  3 N m: 4.7-6.8 %; unloaded at 50 rad/s: 19-26 %, the issue's 14-15 % above (T - m v^2) /
-  ((R + H/2) W) at 45-56 rad/s).  Judged on steady states only.
+  changes the contact pressure by about as much (grows with the belt speed: fast drives,
+  see benchmarks/reports/hard.md).  Judged on steady states only.
 - ``steady_window`` (a dynamic run's history, from the last change of a prescribed input to
   its end): friction power with no load to transmit (its mean above the power the free
   pulleys take, loads, bearing damping and their kinetic energy's rate, by more than
@@ -158,11 +157,10 @@ def at_state(model, q_full, v_full=None, t=None, v0=0.0, rolling=True):
     """Warnings about a solved state at time t (None: steady, whose penetration is judged
     here; a dynamic run's is its history's, ``PenetrationWatch``) and transport speed v0
     [m/s]; with ``rolling`` (a stationary or dynamic state, not a static one, whose pulleys
-    do not turn) those about its friction too: the regularised creep (of a dynamic state once
-    the prescribed inputs are constant: in the paper drive's spin-up, at 0.2 s, the driver's
-    stick zone creeps at 0.18 of the elastic creep), and of a
-    steady state the normal friction (a dynamic state's rings: on the paper's
-    standard-element drive its share swings between -16 % and +7 % over 0.3-0.52 s)."""
+    do not turn) those about its friction too: the regularised creep (of a dynamic state only
+    once the prescribed inputs are constant: during a spin-up the stick zone creeps for the
+    acceleration, not for the regularisation), and of a steady state the normal friction (a
+    dynamic state's rings with the contact's vibration from step to step)."""
     v_full = np.zeros_like(q_full) if v_full is None else v_full
     steady = deep_penetration(model, *deepest_penetration(model, q_full, v_full, t, v0)) \
         if t is None else []

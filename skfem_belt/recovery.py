@@ -40,11 +40,10 @@ beyond is in the finite element space: Galerkin orthogonality).  So:
    across the kink of N where the friction reverses; at a node that holds the kink itself
    each element takes its own side's slope).  C1 where the field is smooth, exact for
    parabolas.  Not the element's own equilibrium inside it (N*' = -f . t + Q kappa from the
-   recovered density, or n* = n_a - int f projected on the discrete tangent): measured, it
-   follows what the discrete solution does inside a too long element (its density is fitted
-   to that solution's own nodal loads) and misses errors of 10 % of the largest force where
-   elements are 30 mm long on a wrap; the interpolant takes only nodal values, from three
-   elements, and sees them.
+   recovered density, or n* = n_a - int f projected on the discrete tangent): that follows
+   what the discrete solution does inside a too long element (its density is fitted to that
+   solution's own nodal loads), so it hides the error of a wrap's too long elements; the
+   interpolant takes only nodal values, from three elements, and shows it.
 
 What it cannot correct: an error of the state itself.  Where the stick/slip transition of a
 coarse mesh sits a few millimetres off, the nodal forces are off along the slip zone by that
