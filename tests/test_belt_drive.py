@@ -857,20 +857,21 @@ def test_driven_omega_converges_under_refinement(ramp_runs):
 
     Measured over all refinements (transport: mesh 40 / 80 elements, step 5e-4 / 2.5e-4 /
     1.25e-4; standard: 60 / 120 elements, 5e-4 / 2.5e-4; the same to 4 decimals on a8f809a and
-    after the Newton changes of 7bc90ae):
+    after the Newton changes of 7bc90ae; with the drift control's 0.1 s default the transport
+    element on 40 elements at the largest step moved omega(0.4) from 7.939 to 7.941):
       window means  0.1-0.3 s: 3.2542-3.2555,  0.3-0.45 s: 7.0881-7.0938,
                     0.45-0.6 s: 10.1334-10.1380,  0.1-0.6 s: 6.4695-6.4704;
-      instants      omega(0.3) = 4.979-4.989, omega(0.4) = 7.928-7.939,
-                    omega(0.6) = 12.101-12.108.
+      instants      omega(0.3) = 4.978-4.989, omega(0.4) = 7.928-7.941,
+                    omega(0.6) = 12.100-12.108.
     So the means are converged to 4 digits (3.255, 7.09(1), 10.13(6), 6.470) and the instants
-    to ~1e-2 rad/s (4.98, 7.93, 12.10).  The changes do not fall off cleanly with the step:
+    to ~1e-2 rad/s (4.98, 7.935, 12.10: the middles of their spreads).  The changes do not fall off cleanly with the step:
     stick/slip switching of single points makes the instants noisy at ~5e-3 rad/s (step
     1.25e-4 differs from 2.5e-4 by 0.010 at 0.4 s, 2.5e-4 from 5e-4 by 0.002).  Asserted:
     every run within half a unit of the last claimed digit of the reference values.
     """
     claims = [((0.1, 0.3), 3.255, 1e-3), ((0.3, 0.45), 7.091, 4e-3),
               ((0.45, 0.6), 10.136, 3e-3), ((0.1, 0.6), 6.470, 1e-3)]
-    instants = [(0.3, 4.98, 0.01), (0.4, 7.93, 0.01), (0.6, 12.10, 0.01)]
+    instants = [(0.3, 4.98, 0.01), (0.4, 7.935, 0.01), (0.6, 12.10, 0.01)]
     for name, (_, h) in ramp_runs.items():
         for (a, b), value, half in claims:
             assert window_mean(h["t"], h["driven.omega"], a, b) == pytest.approx(
