@@ -26,8 +26,6 @@ Newton's leftover (the balance's residual, a check: nothing is computed as "what
 
 All at the stage with the branches the step was solved on (``Step.active``).
 """
-import numpy as np
-
 from .contact import RollContact
 from .pulleys import Pulleys
 from .terms import (Accumulator, BeltInertia, Elastica, MaterialDamping, TransportInertia)

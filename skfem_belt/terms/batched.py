@@ -158,7 +158,7 @@ class ElementForm:
 
     def _batched(self, w):
         b = self.batch
-        n, shape = b.n_functions, b.dx.shape
+        n = b.n_functions
         if self.bilinear:
             values = self.form.form(*b.bilinear_trials, *b.bilinear_tests, b.parameters(w, 2))
             return b.integrate(values, (n, n))
