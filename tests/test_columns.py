@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 import pyvista as pv
 
 from skfem_belt import columns
@@ -68,21 +69,17 @@ def test_placeholders_match_what_a_scene_names_and_exact_names_come_first():
     assert columns.label("axial_force") == "axial force [N]"
 
 
-def test_a_belt_drive_run_writes_only_registered_columns(tmp_path):
+@pytest.mark.parametrize("override", ["analysis.t_end=0.0075", "analysis.kind=stationary"])
+def test_a_belt_drive_run_writes_only_registered_columns(tmp_path, override):
+    """The paper drive, a few dynamic steps and its stationary state."""
     out = tmp_path / "drive"
     done = cli("run", ROOT / "examples" / "paper_belt_drive_ale.toml", "--out", out, "--quiet",
-               "--set", "analysis.t_end=0.0075")
+               "--set", override)
     assert done.returncode == 0, done.stderr
     assert_run_registered(out)
-    assert len(header(out / HISTORY)) > 20
-
-
-def test_a_stationary_belt_drive_writes_only_registered_columns(tmp_path):
-    out = tmp_path / "steady"
-    done = cli("run", ROOT / "examples" / "paper_belt_drive_ale.toml", "--out", out, "--quiet",
-               "--set", "analysis.kind=stationary")
-    assert done.returncode == 0, done.stderr
-    assert_run_registered(out)
+    assert (out / HISTORY).exists() == override.startswith("analysis.t_end")
+    if (out / HISTORY).exists():
+        assert len(header(out / HISTORY)) > 20
 
 
 def test_a_static_run_and_a_sweep_write_only_registered_columns(tmp_path):
