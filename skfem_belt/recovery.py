@@ -219,8 +219,7 @@ def nodal_slopes(mesh, values):
     that starts there: equal, but at a node that holds a kink itself, where the centred
     stencil is ``KINK`` times rougher than both one-sided ones, each element takes its own
     side's (a single slope there, either side's, makes the interpolant of the other element
-    overshoot the V of N where the friction reverses: the estimate was 3.7 times the true
-    error on 5 mm elements)."""
+    overshoot the V of N where the friction reverses)."""
     x = mesh.x
     if mesh.closed:                          # two nodes of the neighbouring laps on each side
         x = np.concatenate((x[-2:] - mesh.length, x, x[:2] + mesh.length))

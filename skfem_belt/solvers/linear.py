@@ -31,8 +31,8 @@ class SingularMatrix(RuntimeError):
 
 # A pivot of the border's Schur complement below this fraction of the terms summed into it is
 # round-off, not a value: the subtraction D - C Z cancels them to a few ulps times their
-# number, whatever the machine's order of summation (an exactly singular border factors to
-# pivots of 1e-16..1e-15 of that scale, or to exact zeros, by luck of the last bits).
+# number, whatever the machine's order of summation (an exactly singular border's pivot is
+# then a few eps of that scale, or exactly zero, depending on the order of the sums).
 SCHUR_PIVOT_TOLERANCE = 1e-12
 
 
